@@ -1,0 +1,42 @@
+# Two commands do all set-up on a fresh machine with Python 3.11 and pip:
+#   make demo   – the main job (the paper's fig. 5 avoidance encounter)
+#   make test   – lint + the whole test suite
+# Both create .venv from the pinned requirements if it is missing or out of date.
+
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+REQS := requirements.txt requirements-ros.txt requirements-dev.txt setup.py
+OUT ?= runs/demo
+
+.PHONY: venv demo test lint bench report clean
+
+venv: $(STAMP)
+
+$(STAMP): $(REQS)
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip==24.3.1
+	$(PY) -m pip install --quiet -r requirements.txt -r requirements-ros.txt -r requirements-dev.txt
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	$(PY) -m spherical_vpc_ros.core.vpc.build
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(PY) -m spherical_vpc_ros.sim.cli demo --out $(OUT)
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check spherical_vpc_ros test benchmarks
+	$(VENV)/bin/ruff format --check spherical_vpc_ros test benchmarks
+
+test: lint
+	$(VENV)/bin/pytest -q
+
+bench: $(STAMP)
+	$(PY) benchmarks/vpc_solver.py
+
+report: $(STAMP)
+	$(PY) -m spherical_vpc_ros.sim.cli report --out runs/report
+
+clean:
+	rm -rf $(VENV) build install log runs .pytest_cache

@@ -1,0 +1,34 @@
+"""ament_python packaging for spherical_vpc_ros (ros2/demos demo_nodes_py layout)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "spherical_vpc_ros"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.py")),
+    ],
+    install_requires=["setuptools"],
+    extras_require={"test": ["pytest", "hypothesis", "control"]},
+    zip_safe=True,
+    maintainer="spherical_vpc_ros developers",
+    maintainer_email="dev@spherical-vpc-ros.invalid",
+    description="Spherical visual predictive control for single-point collision avoidance.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            f"vpc_avoider = {PACKAGE}.nodes.vpc_avoider:main",
+            f"sphere_projector = {PACKAGE}.nodes.sphere_projector:main",
+            f"svpc_sim = {PACKAGE}.sim.cli:main",
+        ],
+    },
+)

@@ -1,0 +1,1 @@
+"""ROS-free numerical core: geometry, estimation, control and avoidance."""

@@ -1,0 +1,195 @@
+"""Real cameras on the sphere: pixel ↔ body bearing through intrinsics, distortion and mount.
+
+The camera optical frame follows ROS: z along the optical axis, x to the image right, y to
+the image bottom. ``R_body_cam`` maps optical-frame vectors into the body FRD frame.
+Distortion models are those of ``sensor_msgs/CameraInfo``: ``plumb_bob`` and
+``rational_polynomial`` (OpenCV's standard model) and ``equidistant`` (OpenCV fisheye).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import cv2
+import numpy as np
+from numpy.typing import ArrayLike
+
+from spherical_vpc_ros.core.errors import GeometryError
+from spherical_vpc_ros.core.types import Bearing, Feature, FloatArray, Pixel, Rotation3
+
+DistortionModel = Literal["plumb_bob", "rational_polynomial", "equidistant"]
+_COEFF_COUNTS: dict[str, tuple[int, ...]] = {
+    "plumb_bob": (0, 4, 5),
+    "rational_polynomial": (8,),
+    "equidistant": (0, 4),
+}
+_UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
+
+
+def mount_rotation(azimuth: float, elevation: float = 0.0, roll: float = 0.0) -> Rotation3:
+    """Rotation from the camera optical frame to body FRD for a camera mount.
+
+    Parameters
+    ----------
+    azimuth
+        Direction of the optical axis in the body x–y plane, from forward towards the right
+        wing (rad). The paper's camera looks at 3π/4 (backwards-right).
+    elevation
+        Optical axis above the body x–y plane (rad, positive up).
+    roll
+        Rotation of the image about the optical axis (rad).
+    """
+    ca, sa, ce, se = np.cos(azimuth), np.sin(azimuth), np.cos(elevation), np.sin(elevation)
+    z_cam = np.array([ce * ca, ce * sa, -se])
+    y_cam = np.array([se * ca, se * sa, ce])
+    x_cam = np.cross(y_cam, z_cam)
+    base = np.column_stack([x_cam, y_cam, z_cam])
+    cr, sr = np.cos(roll), np.sin(roll)
+    about_optical_axis = np.array([[cr, -sr, 0.0], [sr, cr, 0.0], [0.0, 0.0, 1.0]])
+    return base @ about_optical_axis
+
+
+@dataclass(frozen=True)
+class Projection:
+    """Pixels of projected bearings with an explicit validity mask (no silent NaN)."""
+
+    pixels: Pixel
+    valid: np.ndarray
+
+
+@dataclass(frozen=True)
+class CameraModel:
+    """A calibrated camera rigidly mounted on the aircraft.
+
+    Attributes
+    ----------
+    width, height
+        Image size (px).
+    K
+        3×3 intrinsic matrix (px), as ``CameraInfo.k``.
+    distortion
+        Distortion coefficients, as ``CameraInfo.d``.
+    model
+        Distortion model name, as ``CameraInfo.distortion_model``.
+    R_body_cam
+        Optical frame → body FRD rotation (see :func:`mount_rotation`).
+    """
+
+    width: int
+    height: int
+    K: FloatArray
+    distortion: FloatArray = field(default_factory=lambda: np.zeros(5))
+    model: DistortionModel = "plumb_bob"
+    R_body_cam: Rotation3 = field(default_factory=lambda: mount_rotation(0.0))
+
+    def __post_init__(self) -> None:
+        K = np.asarray(self.K, dtype=np.float64).reshape(3, 3)
+        d = np.asarray(self.distortion, dtype=np.float64).ravel()
+        if self.width <= 0 or self.height <= 0:
+            raise GeometryError(f"image size must be positive, got {self.width}×{self.height}")
+        if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
+            raise GeometryError(f"intrinsics must be finite with positive focal lengths: {K}")
+        if self.model not in _COEFF_COUNTS:
+            raise GeometryError(
+                f"distortion model {self.model!r} unsupported; use one of {list(_COEFF_COUNTS)}"
+            )
+        if d.size not in _COEFF_COUNTS[self.model] or not np.all(np.isfinite(d)):
+            raise GeometryError(
+                f"{self.model} takes {_COEFF_COUNTS[self.model]} finite coefficients, got {d.size}"
+            )
+        R = np.asarray(self.R_body_cam, dtype=np.float64)
+        if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-9):
+            raise GeometryError("R_body_cam must be a 3×3 rotation matrix")
+        if self.model == "equidistant" and d.size == 0:
+            d = np.zeros(4)
+        object.__setattr__(self, "K", K)
+        object.__setattr__(self, "distortion", d)
+        object.__setattr__(self, "R_body_cam", R)
+
+    @classmethod
+    def pinhole(
+        cls, width: int, height: int, horizontal_fov: float, *, R_body_cam: Rotation3 | None = None
+    ) -> CameraModel:
+        """A distortion-free camera with square pixels and the given horizontal FOV (rad)."""
+        f = (width / 2.0) / np.tan(horizontal_fov / 2.0)
+        K = np.array([[f, 0.0, width / 2.0], [0.0, f, height / 2.0], [0.0, 0.0, 1.0]])
+        mount = mount_rotation(0.0) if R_body_cam is None else R_body_cam
+        return cls(width, height, K, np.zeros(5), "plumb_bob", mount)
+
+    @property
+    def focal_px(self) -> float:
+        """Mean focal length (px)."""
+        return float(0.5 * (self.K[0, 0] + self.K[1, 1]))
+
+    def _checked_pixels(self, pixels: ArrayLike) -> FloatArray:
+        p = np.atleast_2d(np.asarray(pixels, dtype=np.float64))
+        if p.shape[-1] != 2 or not np.all(np.isfinite(p)):
+            raise GeometryError(f"pixels must be finite (u, v) pairs, got {pixels!r}")
+        inside = (p[:, 0] >= 0) & (p[:, 0] <= self.width) & (p[:, 1] >= 0)
+        inside &= p[:, 1] <= self.height
+        if not np.all(inside):
+            raise GeometryError(f"pixel outside the {self.width}×{self.height} image: {p}")
+        return p
+
+    def pixel_to_bearing_camera(self, pixels: ArrayLike) -> Bearing:
+        """Unit bearings (n, 3) in the optical frame for pixels (n, 2), undistorting exactly."""
+        p = self._checked_pixels(pixels).reshape(-1, 1, 2)
+        if self.model == "equidistant":
+            normalized = cv2.fisheye.undistortPoints(
+                p, self.K, self.distortion, None, None, criteria=_UNDISTORT_CRITERIA
+            )
+        else:
+            normalized = cv2.undistortPoints(
+                p, self.K, self.distortion, R=None, P=None, criteria=_UNDISTORT_CRITERIA
+            )
+        xy = normalized.reshape(-1, 2)
+        rays = np.column_stack([xy, np.ones(len(xy))])
+        return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+
+    def pixel_to_bearing_body(self, pixels: ArrayLike) -> Bearing:
+        """Unit bearings (n, 3) in body FRD for pixels (n, 2)."""
+        return self.pixel_to_bearing_camera(pixels) @ self.R_body_cam.T
+
+    def project_camera(self, bearings_cam: ArrayLike) -> Projection:
+        """Project optical-frame directions (n, 3) to pixels; invalid if behind or outside."""
+        b = np.atleast_2d(np.asarray(bearings_cam, dtype=np.float64))
+        if b.shape[-1] != 3 or not np.all(np.isfinite(b)):
+            raise GeometryError("bearings must be finite 3-vectors")
+        in_front = b[:, 2] > 1e-9
+        pixels = np.full((len(b), 2), np.nan)
+        if np.any(in_front):
+            pts = b[in_front] / b[in_front, 2:3]
+            zero = np.zeros(3)
+            if self.model == "equidistant":
+                projected, _ = cv2.fisheye.projectPoints(
+                    pts.reshape(-1, 1, 3), zero, zero, self.K, self.distortion
+                )
+            else:
+                projected, _ = cv2.projectPoints(pts, zero, zero, self.K, self.distortion)
+            pixels[in_front] = projected.reshape(-1, 2)
+        valid = in_front.copy()
+        valid[in_front] &= (pixels[in_front, 0] >= 0) & (pixels[in_front, 0] <= self.width)
+        valid[in_front] &= (pixels[in_front, 1] >= 0) & (pixels[in_front, 1] <= self.height)
+        return Projection(pixels=pixels, valid=valid)
+
+    def project_body(self, bearings_body: ArrayLike) -> Projection:
+        """Project body FRD directions (n, 3) to pixels."""
+        b = np.atleast_2d(np.asarray(bearings_body, dtype=np.float64))
+        return self.project_camera(b @ self.R_body_cam)
+
+
+def paper_pixel_to_features(
+    pixels: ArrayLike, *, focal_px: float, width: int, height: int, mount_azimuth: float
+) -> Feature:
+    """The paper's small-angle mapping, eqs. (1)–(2), in this package's σ convention.
+
+    The printed eq. (1) measures colatitude from the upward axis; with σ from body +z
+    (down), as everywhere here, its sign flips: σ ≈ π/2 − atan((v − h/2)/f).
+    γ ≈ atan((u − w/2)/f) + mount azimuth (eq. 2; the paper's mount is 3π/4).
+    Valid only for a level, distortion-free camera near the image centre.
+    """
+    p = np.atleast_2d(np.asarray(pixels, dtype=np.float64))
+    sigma = np.pi / 2.0 - np.arctan((p[:, 1] - height / 2.0) / focal_px)
+    gamma = np.arctan((p[:, 0] - width / 2.0) / focal_px) + mount_azimuth
+    return np.column_stack([sigma, gamma])

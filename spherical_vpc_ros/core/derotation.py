@@ -1,0 +1,51 @@
+"""De-rotation of body bearings by roll and pitch into the level (yaw-only) frame.
+
+With R_world_body = Rz(ψ) Ry(θ) Rx(φ) (ZYX, NED/FRD), the level frame is the world frame
+turned by the heading only, so R_level_body = Ry(θ) Rx(φ). Features measured in the level
+frame are the conical angles of §III-B (eqs. 6–8) that the controller regulates.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from spherical_vpc_ros.core.camera import CameraModel, Projection
+from spherical_vpc_ros.core.errors import GeometryError
+from spherical_vpc_ros.core.sphere import bearing_to_features, features_to_bearing
+from spherical_vpc_ros.core.types import Bearing, Feature, Rotation3
+
+
+def level_from_body(roll: float, pitch: float) -> Rotation3:
+    """R_level_body = Ry(θ) Rx(φ) for roll φ and pitch θ (rad)."""
+    if not (np.isfinite(roll) and np.isfinite(pitch)):
+        raise GeometryError("roll and pitch must be finite")
+    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    return ry @ rx
+
+
+def derotate(bearing_body: ArrayLike, roll: float, pitch: float) -> Feature:
+    """Conical-angle features (σ, γ) in the level frame of body bearing(s) (…, 3)."""
+    b = np.asarray(bearing_body, dtype=np.float64)
+    return bearing_to_features(b @ level_from_body(roll, pitch).T)
+
+
+def rerotate(features_level: ArrayLike, roll: float, pitch: float) -> Bearing:
+    """Inverse of :func:`derotate`: unit body bearing(s) from level-frame features."""
+    return features_to_bearing(features_level) @ level_from_body(roll, pitch)
+
+
+def pixel_to_level_features(
+    camera: CameraModel, pixels: ArrayLike, roll: float, pitch: float
+) -> Feature:
+    """Pixels (n, 2) → de-rotated features (n, 2) through intrinsics, mount and attitude."""
+    return derotate(camera.pixel_to_bearing_body(pixels), roll, pitch)
+
+
+def level_features_to_pixel(
+    camera: CameraModel, features_level: ArrayLike, roll: float, pitch: float
+) -> Projection:
+    """De-rotated features (n, 2) → pixels, with validity (for rendering in the simulator)."""
+    return camera.project_body(rerotate(features_level, roll, pitch))

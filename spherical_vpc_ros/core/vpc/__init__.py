@@ -1,0 +1,1 @@
+"""Spherical visual predictive control (paper §IV): model, OCP, solver and mode logic."""

@@ -1,0 +1,278 @@
+"""Validated, frozen settings of the VPC avoider, loadable from YAML.
+
+Units: SI and radians in the object; the YAML may give angles in degrees where the key ends
+in ``_deg``. Every field is checked at load and a bad value raises :class:`ConfigError`
+naming the field and its allowed range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from spherical_vpc_ros.core.errors import ConfigError
+
+#: State order of the process model (19): x = [ψ, v_z, ω_z, σ, γ].
+STATE_NAMES = ("psi", "v_z", "omega_z", "sigma", "gamma")
+#: Control order: u = [u_T, u_ω].
+CONTROL_NAMES = ("thrust", "yaw_rate")
+N_STATES = 5
+N_CONTROLS = 2
+
+SolverMode = Literal["converged", "rti"]
+LostBehaviour = Literal["hold", "resume"]
+ReferenceMode = Literal["first_detection", "fixed"]
+
+
+def _require(condition: bool, name: str, allowed: str, value: object) -> None:
+    if not condition:
+        raise ConfigError(f"{name} = {value!r} is out of range: allowed {allowed}")
+
+
+@dataclass(frozen=True)
+class ModelSettings:
+    """Process model (9)–(11), (16)–(17). v_z is positive down (body FRD)."""
+
+    mass_kg: float = 0.71
+    gravity_mps2: float = 9.81
+    yaw_damping: float = 5.9  # λ of eq. (10), 1/s
+    reference_range_m: float = 2.0  # r*, used in place of the unknown range
+    forward_speed_mps: float = 0.2  # v_x, passed as a parameter (eq. 19 note)
+
+    def validate(self) -> None:
+        _require(self.mass_kg > 0, "model.mass_kg", "> 0", self.mass_kg)
+        _require(self.gravity_mps2 > 0, "model.gravity_mps2", "> 0", self.gravity_mps2)
+        _require(self.yaw_damping > 0, "model.yaw_damping", "> 0", self.yaw_damping)
+        _require(
+            self.reference_range_m > 0, "model.reference_range_m", "> 0", self.reference_range_m
+        )
+        _require(
+            0 <= self.forward_speed_mps <= 20,
+            "model.forward_speed_mps",
+            "[0, 20]",
+            self.forward_speed_mps,
+        )
+
+    @property
+    def hover_thrust_n(self) -> float:
+        """Thrust that balances gravity, m·g (N)."""
+        return self.mass_kg * self.gravity_mps2
+
+
+@dataclass(frozen=True)
+class CostSettings:
+    """Diagonal weights of (22)–(23); thrust is penalised as deviation from hover."""
+
+    q_diag: tuple[float, ...] = (0.5, 2.0, 0.1, 40.0, 40.0)
+    r_diag: tuple[float, ...] = (2.0, 0.5)
+    p_diag: tuple[float, ...] = (1.0, 4.0, 0.2, 80.0, 80.0)
+
+    def validate(self) -> None:
+        for name, values, n, strict in (
+            ("cost.q_diag", self.q_diag, N_STATES, True),
+            ("cost.r_diag", self.r_diag, N_CONTROLS, False),
+            ("cost.p_diag", self.p_diag, N_STATES, False),
+        ):
+            _require(len(values) == n, name, f"{n} entries", values)
+            ok = all(math.isfinite(v) and (v > 0 if strict else v >= 0) for v in values)
+            _require(ok, name, "all > 0 (Q ≻ 0)" if strict else "all ≥ 0", values)
+
+
+@dataclass(frozen=True)
+class BoundSettings:
+    """Constraint domain (24a–c)."""
+
+    sigma_min: float = math.radians(20.0)
+    sigma_max: float = math.radians(160.0)
+    gamma_min: float = -math.inf
+    gamma_max: float = math.inf
+    thrust_min_n: float = 0.8 * 0.71 * 9.81
+    thrust_max_n: float = 1.2 * 0.71 * 9.81
+    yaw_rate_cmd_min: float = -0.8
+    yaw_rate_cmd_max: float = 0.8
+    v_z_min: float = -0.4
+    v_z_max: float = 0.4
+    omega_z_min: float = -0.8
+    omega_z_max: float = 0.8
+
+    def validate(self) -> None:
+        _require(
+            0 < self.sigma_min < self.sigma_max < math.pi,
+            "bounds.sigma_min/sigma_max",
+            "0 < sigma_min < sigma_max < π",
+            (self.sigma_min, self.sigma_max),
+        )
+        for lo, hi, name in (
+            (self.gamma_min, self.gamma_max, "gamma"),
+            (self.thrust_min_n, self.thrust_max_n, "thrust"),
+            (self.yaw_rate_cmd_min, self.yaw_rate_cmd_max, "yaw_rate_cmd"),
+            (self.v_z_min, self.v_z_max, "v_z"),
+            (self.omega_z_min, self.omega_z_max, "omega_z"),
+        ):
+            _require(
+                lo < hi and not math.isnan(lo) and not math.isnan(hi),
+                f"bounds.{name}_min/max",
+                "min < max",
+                (lo, hi),
+            )
+        _require(self.thrust_min_n >= 0, "bounds.thrust_min_n", "≥ 0", self.thrust_min_n)
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Discretisation and the Gauss–Newton SQP."""
+
+    horizon: int = 10  # N, read-only at run time
+    sample_time_s: float = 0.04  # Ts, read-only at run time
+    rk4_substeps: int = 1
+    mode: SolverMode = "converged"
+    kkt_tolerance: float = 1e-6
+    max_iterations: int = 15
+
+    def validate(self) -> None:
+        _require(1 <= self.horizon <= 200, "solver.horizon", "1…200", self.horizon)
+        _require(
+            0 < self.sample_time_s <= 1.0, "solver.sample_time_s", "(0, 1] s", self.sample_time_s
+        )
+        _require(1 <= self.rk4_substeps <= 20, "solver.rk4_substeps", "1…20", self.rk4_substeps)
+        _require(
+            self.mode in ("converged", "rti"), "solver.mode", "'converged' or 'rti'", self.mode
+        )
+        _require(0 < self.kkt_tolerance < 1, "solver.kkt_tolerance", "(0, 1)", self.kkt_tolerance)
+        _require(
+            1 <= self.max_iterations <= 100, "solver.max_iterations", "1…100", self.max_iterations
+        )
+
+
+@dataclass(frozen=True)
+class AvoidanceSettings:
+    """Mode logic CRUISE → AVOID → RESUME and the choice of reference features."""
+
+    reference_mode: ReferenceMode = "first_detection"
+    sigma_ref: float = math.radians(80.0)  # σ*; mirrored to the object's side if automatic
+    gamma_ref: float = math.radians(110.0)  # γ*; sign taken from the object's side if automatic
+    stop_threshold: float = 0.6  # ε on J_OPT
+    min_avoid_time_s: float = 2.0  # J_OPT ≤ ε is only a stop after this long in AVOID
+    lost_feature_timeout_s: float = 0.5  # predict the feature with the model this long
+    on_feature_lost: LostBehaviour = "hold"
+    rearm_delay_s: float = 5.0  # after RESUME, ignore detections this long
+    # Cruise / resume: hold the pre-detection heading, altitude and forward speed.
+    heading_gain: float = 1.0  # yaw-rate command per rad of heading error, 1/s
+    altitude_gain: float = 1.0  # v_z reference per m of altitude error, 1/s
+    vertical_speed_gain: float = 2.0  # acceleration per m/s of v_z error, 1/s
+
+    def validate(self) -> None:
+        _require(
+            self.reference_mode in ("first_detection", "fixed"),
+            "avoidance.reference_mode",
+            "'first_detection' or 'fixed'",
+            self.reference_mode,
+        )
+        _require(
+            0 < self.sigma_ref < math.pi and not math.isclose(self.sigma_ref, math.pi / 2),
+            "avoidance.sigma_ref",
+            "(0, π), ≠ π/2 (divergent spiral)",
+            self.sigma_ref,
+        )
+        _require(abs(self.gamma_ref) <= math.pi, "avoidance.gamma_ref", "[−π, π]", self.gamma_ref)
+        _require(
+            self.stop_threshold > 0, "avoidance.stop_threshold", "> 0 (ε)", self.stop_threshold
+        )
+        for name in ("min_avoid_time_s", "lost_feature_timeout_s", "rearm_delay_s"):
+            value = getattr(self, name)
+            _require(value >= 0 and math.isfinite(value), f"avoidance.{name}", "≥ 0 s", value)
+        _require(
+            self.on_feature_lost in ("hold", "resume"),
+            "avoidance.on_feature_lost",
+            "'hold' or 'resume'",
+            self.on_feature_lost,
+        )
+        for name in ("heading_gain", "altitude_gain", "vertical_speed_gain"):
+            value = getattr(self, name)
+            _require(value > 0, f"avoidance.{name}", "> 0", value)
+
+
+@dataclass(frozen=True)
+class VpcSettings:
+    """Everything the VPC avoider needs, validated on construction."""
+
+    model: ModelSettings = field(default_factory=ModelSettings)
+    cost: CostSettings = field(default_factory=CostSettings)
+    bounds: BoundSettings = field(default_factory=BoundSettings)
+    solver: SolverSettings = field(default_factory=SolverSettings)
+    avoidance: AvoidanceSettings = field(default_factory=AvoidanceSettings)
+
+    def __post_init__(self) -> None:
+        for part in (self.model, self.cost, self.bounds, self.solver, self.avoidance):
+            part.validate()
+        hover = self.model.hover_thrust_n
+        _require(
+            self.bounds.thrust_min_n < hover < self.bounds.thrust_max_n,
+            "bounds.thrust_min_n/thrust_max_n",
+            f"must bracket hover thrust m·g = {hover:.3f} N",
+            (self.bounds.thrust_min_n, self.bounds.thrust_max_n),
+        )
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any] | None) -> VpcSettings:
+        """Build from a nested mapping (YAML); keys ending in ``_deg`` are converted."""
+        data = dict(data or {})
+        sections = {f.name: f for f in fields(cls)}
+        unknown = set(data) - set(sections)
+        if unknown:
+            raise ConfigError(
+                f"unknown VPC settings sections {sorted(unknown)}; allowed {sorted(sections)}"
+            )
+        built: dict[str, Any] = {}
+        for name, section_field in sections.items():
+            section_type = section_field.default_factory  # type: ignore[misc]
+            built[name] = _section_from_dict(name, section_type(), data.get(name) or {})
+        return cls(**built)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> VpcSettings:
+        """Load from a YAML file with the sections model, cost, bounds, solver, avoidance."""
+        with open(path, encoding="utf-8") as stream:
+            return cls.from_dict(yaml.safe_load(stream))
+
+    def with_overrides(self, **sections: dict[str, Any]) -> VpcSettings:
+        """A copy with some fields of some sections replaced (validated again)."""
+        changed = {
+            name: _section_from_dict(name, getattr(self, name), values)
+            for name, values in sections.items()
+        }
+        return replace(self, **changed)
+
+
+def _section_from_dict(section: str, default: Any, values: dict[str, Any]) -> Any:
+    allowed = {f.name: f for f in fields(default)}
+    kwargs: dict[str, Any] = {}
+    for key, value in values.items():
+        name = key[:-4] if key.endswith("_deg") else key
+        if name not in allowed:
+            raise ConfigError(f"unknown setting {section}.{key}; allowed {sorted(allowed)}")
+        if key.endswith("_deg"):
+            value = math.radians(float(value))
+        current = getattr(default, name)
+        try:
+            if isinstance(current, tuple):
+                value = tuple(float(v) for v in value)
+            elif isinstance(current, bool):
+                value = bool(value)
+            elif isinstance(current, int):
+                if float(value) != int(value):
+                    raise ValueError
+                value = int(value)
+            elif isinstance(current, float):
+                value = float(value)
+        except (TypeError, ValueError) as error:
+            raise ConfigError(
+                f"{section}.{key} = {value!r} has the wrong type; expected "
+                f"{type(current).__name__}"
+            ) from error
+        kwargs[name] = value
+    return replace(default, **kwargs)

@@ -1,0 +1,223 @@
+"""The VPC solver: warm-started Gauss–Newton SQP with fallbacks, one call per control step.
+
+Modes
+-----
+``converged``
+    Iterate until the KKT residual of the NLP (stationarity from the QP multipliers and
+    primal infeasibility) is ≤ ``kkt_tolerance``, or ``max_iterations``.
+``rti``
+    Real-time iteration: one Gauss–Newton step per control step from the shifted plan.
+
+Fallbacks (never an exception out of :meth:`VpcSolver.solve`): a non-finite input, a failed
+QP (its solution violates its own constraints) or a non-converged solve answers with the
+previous plan shifted by one step while it lasts, then with a safe hold (hover thrust, zero
+yaw rate). Each failure is counted.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from spherical_vpc_ros.core.vpc.build import build_iteration
+from spherical_vpc_ros.core.vpc.ocp import (
+    FORWARD_SPEED_INDEX,
+    X0_SLICE,
+    X_REF_SLICE,
+    ParameterLayout,
+)
+from spherical_vpc_ros.core.vpc.settings import N_CONTROLS, N_STATES, VpcSettings
+
+SolveStatus = Literal[
+    "converged",
+    "rti",
+    "max_iterations",
+    "qp_failed",
+    "invalid_input",
+    "fallback_shifted",
+    "fallback_hold",
+]
+#: A QP solution may violate its own constraints by this much (numerical noise) and pass.
+QP_FEASIBILITY_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """What one control step produced (all SI / radians)."""
+
+    command: np.ndarray  # (2,) first control [u_T (N), u_ω (rad/s)]
+    controls: np.ndarray  # (N, 2) planned controls
+    states: np.ndarray  # (N + 1, 5) predicted states
+    cost: float  # J_OPT, eq. (20)
+    status: SolveStatus
+    iterations: int
+    kkt_residual: float
+    solve_time_s: float
+
+    @property
+    def ok(self) -> bool:
+        """True when the command comes from a fresh solve, not a fallback."""
+        return self.status in ("converged", "rti")
+
+
+@dataclass
+class SolverCounters:
+    """Running counts for diagnostics."""
+
+    solves: int = 0
+    failures: int = 0
+    fallbacks_shifted: int = 0
+    fallbacks_hold: int = 0
+    by_status: dict[str, int] = field(default_factory=dict)
+
+
+class _BufferedCall:
+    """Zero-copy evaluation of a CasADi function on preallocated numpy arrays.
+
+    CasADi's ``Function.buffer()`` binds memoryviews once; each call then costs only the
+    compiled code, not the Python ↔ DM conversions (≈ 20 µs each on this problem).
+    """
+
+    def __init__(self, function: ca.Function, inputs: list[np.ndarray]) -> None:
+        self._buffer, self._trigger = function.buffer()
+        self.outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
+        for i, array in enumerate(inputs):
+            self._buffer.set_arg(i, memoryview(array))
+        for i, array in enumerate(self.outputs):
+            self._buffer.set_res(i, memoryview(array))
+
+    def __call__(self) -> list[np.ndarray]:
+        self._trigger()
+        return self.outputs
+
+
+class VpcSolver:
+    """Builds the compiled OCP once, then solves it at every control step."""
+
+    def __init__(self, settings: VpcSettings, *, compile_code: bool = True) -> None:
+        self.settings = settings
+        built = build_iteration(settings, compile_code=compile_code)
+        self.compiled = built.compiled
+        self.build_time_s = built.build_time_s
+        self._N = settings.solver.horizon
+        self._hold = np.array([settings.model.hover_thrust_n, 0.0])
+        self._default_speed = settings.model.forward_speed_mps
+        zeros = np.zeros(N_STATES)
+        self._parameters = ParameterLayout(settings).pack(zeros, zeros)
+        self._controls = np.tile(self._hold, self._N)
+        self._iterate = _BufferedCall(built.iteration, [self._controls, self._parameters])
+        self._evaluate = _BufferedCall(built.evaluation, [self._controls, self._parameters])
+        self.counters = SolverCounters()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the warm start and the fallback plan (e.g. when avoidance engages)."""
+        self._controls[:] = np.tile(self._hold, self._N)
+        self._fallback_plan: np.ndarray | None = None
+        self._fallback_states: np.ndarray | None = None
+
+    def solve(
+        self, x0: np.ndarray, x_ref: np.ndarray, *, forward_speed: float | None = None
+    ) -> SolveResult:
+        """Solve (20) from measured state ``x0`` towards ``x_ref`` (both [ψ, v_z, ω_z, σ, γ]).
+
+        ``forward_speed`` overrides v_x (the measured forward speed) for this step.
+        """
+        start = time.perf_counter()
+        self.counters.solves += 1
+        x0 = np.asarray(x0, dtype=np.float64)
+        x_ref = np.asarray(x_ref, dtype=np.float64)
+        speed = self._default_speed if forward_speed is None else float(forward_speed)
+        if (
+            x0.shape != (N_STATES,)
+            or x_ref.shape != (N_STATES,)
+            or not np.all(np.isfinite(x0))
+            or not np.all(np.isfinite(x_ref))
+            or not np.isfinite(speed)
+        ):
+            return self._fallback("invalid_input", start, 0, np.inf)
+        self._parameters[X0_SLICE] = x0
+        self._parameters[X_REF_SLICE] = x_ref
+        self._parameters[FORWARD_SPEED_INDEX] = speed
+        settings = self.settings.solver
+        max_iter = 1 if settings.mode == "rti" else settings.max_iterations
+        status: SolveStatus = "max_iterations"
+        kkt = np.inf
+        iterations = 0
+        for iterations in range(1, max_iter + 1):  # noqa: B007 (used after the loop)
+            controls_next, kkt_out, qp_violation = self._iterate()
+            kkt = float(kkt_out[0])
+            if not float(qp_violation[0]) <= QP_FEASIBILITY_TOLERANCE:  # also catches NaN
+                status = "qp_failed"
+                break
+            self._controls[:] = controls_next
+            if settings.mode == "rti":
+                status = "rti"
+                break
+            if kkt <= settings.kkt_tolerance:
+                status = "converged"
+                break
+        if status not in ("converged", "rti"):
+            return self._fallback(status, start, iterations, kkt)
+        states_out, cost_out, _ = self._evaluate()
+        controls = self._controls.reshape(self._N, N_CONTROLS).copy()
+        states = states_out.reshape(N_STATES, self._N + 1, order="F").T.copy()
+        cost = float(cost_out[0])
+        if not (
+            np.all(np.isfinite(controls)) and np.all(np.isfinite(states)) and np.isfinite(cost)
+        ):
+            return self._fallback("qp_failed", start, iterations, kkt)
+        self._fallback_plan = controls[1:]
+        self._fallback_states = states[1:]
+        # Shift the warm start one step; repeat the last control.
+        self._controls[:-N_CONTROLS] = self._controls[N_CONTROLS:]
+        self._count(status)
+        return SolveResult(
+            controls[0].copy(),
+            controls,
+            states,
+            cost,
+            status,
+            iterations,
+            kkt,
+            time.perf_counter() - start,
+        )
+
+    def _count(self, status: str) -> None:
+        self.counters.by_status[status] = self.counters.by_status.get(status, 0) + 1
+
+    def _fallback(
+        self, reason: SolveStatus, start: float, iterations: int, kkt: float
+    ) -> SolveResult:
+        """Count the failure ``reason`` and answer with the shifted plan or a safe hold."""
+        self.counters.failures += 1
+        self._count(reason)
+        plan, states = self._fallback_plan, self._fallback_states
+        if plan is not None and states is not None and len(plan) > 0:
+            self.counters.fallbacks_shifted += 1
+            command = plan[0].copy()
+            self._fallback_plan, self._fallback_states = plan[1:], states[1:]
+            status: SolveStatus = "fallback_shifted"
+            controls, predicted = plan, states
+        else:
+            self.counters.fallbacks_hold += 1
+            command = self._hold.copy()
+            status = "fallback_hold"
+            controls = np.tile(self._hold, (self._N, 1))
+            predicted = np.empty((0, N_STATES))
+        self._controls[:] = np.tile(self._hold, self._N)
+        self._count(status)
+        return SolveResult(
+            command,
+            controls,
+            predicted,
+            np.nan,
+            status,
+            iterations,
+            kkt,
+            time.perf_counter() - start,
+        )
