@@ -3,8 +3,9 @@
 The Gauss–Newton iteration of :mod:`.ocp` is written to C by CasADi, compiled with the
 system C compiler against the DAQP library shipped inside the casadi wheel, and cached
 under ``$SVPC_CACHE_DIR`` (default ``~/.cache/spherical_vpc_ros``) keyed by a hash of the
-generated source, so a rebuild happens only when the problem's structure changes (horizon,
-sample time, integrator) — weights, bounds and model constants are run-time parameters.
+problem structure (horizon, sample time, integrator), of the sources that generate it and of
+the toolchain, so a rebuild happens only when those change. Weights, bounds and model
+constants are run-time parameters and never trigger one.
 Without a compiler the same function runs in CasADi's virtual machine (slower, identical).
 
 ``python -m spherical_vpc_ros.core.vpc.build [settings.yaml]`` pre-builds the cache.
@@ -12,6 +13,7 @@ Without a compiler the same function runs in CasADi's virtual machine (slower, i
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import logging
 import os
@@ -20,6 +22,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -74,11 +77,33 @@ def _compile(source: Path, library: Path) -> None:
     subprocess.run(command, check=True, capture_output=True, text=True)
 
 
+def structure_key(settings: VpcSettings) -> str:
+    """Hash of what the compiled code depends on: problem structure, sources, toolchain.
+
+    Weights, bounds and model constants are run-time parameters and do not enter.
+    """
+    here = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for name in ("model.py", "ocp.py", "build.py"):
+        digest.update((here / name).read_bytes())
+    s = settings.solver
+    digest.update(f"{s.horizon}|{s.sample_time_s!r}|{s.rk4_substeps}".encode())
+    digest.update(f"{ca.__version__}|{sysconfig.get_platform()}|{_compiler()}".encode())
+    return digest.hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=8)
+def _load(library: str) -> tuple[ca.Function, ca.Function]:
+    return ca.external("vpc_gn_iteration", library), ca.external("vpc_evaluate", library)
+
+
 def build_iteration(settings: VpcSettings, *, compile_code: bool = True) -> BuiltIteration:
     """Return the (compiled, cached) Gauss–Newton iteration for ``settings``' structure."""
-    import time
-
     start = time.perf_counter()
+    library = cache_dir() / f"vpc_functions_{structure_key(settings)}.so"
+    if compile_code and library.exists():
+        iteration, evaluation = _load(str(library))
+        return BuiltIteration(iteration, evaluation, True, library, time.perf_counter() - start)
     iteration = gauss_newton_iteration(settings)
     evaluation = evaluation_function(settings)
     if not compile_code or _compiler() is None:
@@ -91,11 +116,6 @@ def build_iteration(settings: VpcSettings, *, compile_code: bool = True) -> Buil
         generator.add(iteration)
         generator.add(evaluation)
         generator.generate(f"{tmp}/")
-        text = source.read_bytes()
-        key = hashlib.sha256(
-            text + ca.__version__.encode() + sysconfig.get_platform().encode()
-        ).hexdigest()[:16]
-        library = cache_dir() / f"vpc_functions_{key}.so"
         if not library.exists():
             library.parent.mkdir(parents=True, exist_ok=True)
             partial = library.with_suffix(f".{os.getpid()}.tmp")

@@ -1,0 +1,110 @@
+"""LQRI lateral-velocity controllers on the decoupled model (12)–(13), paper §II-C / §V.
+
+Each horizontal axis is v̇ = b·u with b = −T/m for pitch → forward speed (eq. 12, pitch up
+decelerates) and b = +T/m for roll → lateral speed (roll right accelerates right, FRD).
+Integral action augments the state with z = ∫(v − v_ref) dt; gains come from the discrete
+LQR (scipy's DARE) of the zero-order-hold augmented model at the controller's sample time:
+
+    ξ = [v − v_ref, z],  ξ⁺ = A ξ + B u,  A = [[1, 0], [Ts, 1]],  B = [b Ts, b Ts²/2].
+
+Anti-windup: the integrator is frozen while the command saturates in the direction that
+would deepen the saturation (conditional integration).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_discrete_are
+
+from spherical_vpc_ros.core.errors import ConfigError
+from spherical_vpc_ros.core.types import FloatArray
+
+
+@dataclass(frozen=True)
+class LqriSettings:
+    """Weights and limits of one axis."""
+
+    q_velocity: float = 4.0  # weight on (v − v_ref)², (s/m)²
+    q_integral: float = 2.0  # weight on z², 1/m²
+    r_command: float = 20.0  # weight on u², 1/rad²
+    max_tilt_rad: float = math.radians(15.0)
+    sample_time_s: float = 0.04
+
+    def __post_init__(self) -> None:
+        for name in ("q_velocity", "q_integral", "r_command", "max_tilt_rad", "sample_time_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"lqri.{name} = {value!r}: allowed > 0")
+
+
+def augmented_model(input_gain: float, sample_time_s: float) -> tuple[FloatArray, FloatArray]:
+    """ZOH discretisation of d/dt [v − v_ref, z] = [[0, 0], [1, 0]] ξ + [b, 0] u."""
+    Ts, b = sample_time_s, input_gain
+    A = np.array([[1.0, 0.0], [Ts, 1.0]])
+    B = np.array([[b * Ts], [b * Ts**2 / 2.0]])
+    return A, B
+
+
+def lqri_gain(input_gain: float, settings: LqriSettings) -> FloatArray:
+    """Discrete LQR gain K (1×2) so that u = −K ξ."""
+    A, B = augmented_model(input_gain, settings.sample_time_s)
+    Q = np.diag([settings.q_velocity, settings.q_integral])
+    R = np.array([[settings.r_command]])
+    X = solve_discrete_are(A, B, Q, R)
+    return np.linalg.solve(R + B.T @ X @ B, B.T @ X @ A)
+
+
+class LqriAxis:
+    """One lateral axis: velocity reference → tilt command (rad)."""
+
+    def __init__(self, input_gain: float, settings: LqriSettings) -> None:
+        self.settings = settings
+        self.input_gain = input_gain
+        self.gain = lqri_gain(input_gain, settings)
+        self.integral = 0.0
+        self.saturated = False
+
+    def reset(self) -> None:
+        """Zero the integrator."""
+        self.integral = 0.0
+
+    def step(self, velocity: float, reference: float) -> float:
+        """Tilt command for this sample; then integrate the error (unless winding up)."""
+        error = velocity - reference
+        raw = -float((self.gain @ np.array([error, self.integral]))[0])
+        limit = self.settings.max_tilt_rad
+        command = float(np.clip(raw, -limit, limit))
+        self.saturated = command != raw
+        # d(raw)/dz = −K[1]; integrating the error moves raw by −K[1]·error·Ts.
+        deepening = self.saturated and np.sign(-self.gain[0, 1] * error) == np.sign(raw)
+        if not deepening:
+            self.integral += error * self.settings.sample_time_s
+        return command
+
+
+class LateralController:
+    """Forward (pitch) and lateral (roll) LQRIs, with hover-linearisation feed-forward."""
+
+    def __init__(self, settings: LqriSettings | None = None, *, mass_kg: float = 0.71,
+                 gravity_mps2: float = 9.81) -> None:
+        self.settings = settings or LqriSettings()
+        thrust_over_mass = gravity_mps2  # linearised about hover, T = m g
+        self.forward = LqriAxis(-thrust_over_mass, self.settings)
+        self.lateral = LqriAxis(+thrust_over_mass, self.settings)
+        self.mass_kg, self.gravity = mass_kg, gravity_mps2
+
+    def step(self, v_forward: float, v_lateral: float, forward_ref: float, lateral_ref: float,
+             ) -> tuple[float, float]:
+        """(pitch, roll) commands in rad (FRD: pitch up positive, roll right positive)."""
+        return (self.forward.step(v_forward, forward_ref),
+                self.lateral.step(v_lateral, lateral_ref))
+
+
+def tilt_compensated_thrust(thrust_n: float, roll: float, pitch: float,
+                            max_factor: float = 1.3) -> float:
+    """Feed-forward of §II-C: keep the vertical thrust component at u_T while tilted."""
+    factor = 1.0 / max(math.cos(roll) * math.cos(pitch), 1.0 / max_factor)
+    return thrust_n * factor

@@ -1,0 +1,249 @@
+"""The avoider: mode logic CRUISE → AVOID → RESUME around the VPC solver (paper §IV-A).
+
+* CRUISE – no object: hold the flight condition (heading, altitude, forward speed).
+* AVOID – the object is seen: the references s* are chosen from the first detection on the
+  object's side (σ* ≠ π/2, |γ*| ≥ π/2 for a divergent spiral), ψ* is the heading at
+  detection, and the VPC flies the spiral. It stops the first time J_OPT ≤ ε once avoidance
+  has engaged for ``min_avoid_time_s`` and J_OPT has been above ε (J starts large).
+* HOLD – the feature has been lost for longer than ``lost_feature_timeout_s`` (after being
+  predicted with the model until then) and ``on_feature_lost = hold``: stop forward motion,
+  hold altitude and heading until it is seen again (then AVOID resumes).
+* RESUME – after the stop: return to the flight condition held before detection; new
+  detections are ignored for ``rearm_delay_s``, then CRUISE.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from spherical_vpc_ros.core.angles import angle_diff, wrap_to_pi
+from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
+from spherical_vpc_ros.core.vpc.settings import VpcSettings
+from spherical_vpc_ros.core.vpc.solver import SolveResult, VpcSolver
+
+
+class Mode(str, Enum):
+    """Avoider modes (published as their lower-case names)."""
+
+    CRUISE = "cruise"
+    AVOID = "avoid"
+    HOLD = "hold"
+    RESUME = "resume"
+
+
+@dataclass(frozen=True)
+class FlightCondition:
+    """The flight condition to hold or resume: heading (rad, NED), altitude as NED z (m),
+    forward speed (m/s)."""
+
+    yaw: float
+    down: float
+    forward_speed: float
+
+
+@dataclass(frozen=True)
+class AvoiderOutput:
+    """One step's command and diagnostics.
+
+    ``thrust_n`` and ``yaw_rate_cmd`` are the VPC controls u = [u_T, u_ω];
+    ``forward_speed_ref`` / ``lateral_speed_ref`` are the references of the lateral LQRIs.
+    """
+
+    time_s: float
+    mode: Mode
+    thrust_n: float
+    yaw_rate_cmd: float
+    forward_speed_ref: float
+    lateral_speed_ref: float
+    cost: float  # J_OPT (nan outside AVOID)
+    reference: np.ndarray | None  # x* = [ψ*, v_z*, ω_z*, σ*, γ*] while avoiding
+    solve: SolveResult | None
+    feature_predicted: bool
+    events: tuple[str, ...] = ()
+
+
+@dataclass
+class AvoiderCounters:
+    """Counts for diagnostics."""
+
+    steps: int = 0
+    rejected_states: int = 0
+    rejected_features: int = 0
+    predicted_features: int = 0
+    engagements: int = 0
+    stops: int = 0
+    events: list[tuple[float, str]] = field(default_factory=list)
+
+
+class VpcAvoider:
+    """Call :meth:`step` at the control rate with the latest state and feature (or None)."""
+
+    def __init__(self, settings: VpcSettings, solver: VpcSolver | None = None) -> None:
+        self.settings = settings
+        self.solver = solver if solver is not None else VpcSolver(settings)
+        self.counters = AvoiderCounters()
+        self.mode = Mode.CRUISE
+        self.hold: FlightCondition | None = None
+        self.reference: np.ndarray | None = None
+        self._engaged_at = math.nan
+        self._stopped_at = math.nan
+        self._armed = False
+        self._last_feature: FeatureMeasurement | None = None
+        self._predicted: np.ndarray | None = None  # (σ, γ) propagated while the feature is lost
+        self._last_time: float | None = None
+        self.last_output: AvoiderOutput | None = None
+
+    # ----------------------------------------------------------------- public API
+    def step(self, state: AircraftState, feature: FeatureMeasurement | None) -> AvoiderOutput:
+        """Advance the mode logic and produce a command for ``state.time_s``."""
+        self.counters.steps += 1
+        if not state.is_finite():
+            self.counters.rejected_states += 1
+            return self._safe_repeat(state, "state_rejected")
+        if feature is not None and not feature.is_valid():
+            self.counters.rejected_features += 1
+            feature = None
+        if self.hold is None:
+            self.hold = self._capture(state)
+        events: list[str] = []
+        fresh = feature is not None and (
+            self._last_feature is None or feature.time_s > self._last_feature.time_s
+        )
+        if self.mode is Mode.RESUME and state.time_s - self._stopped_at >= \
+                self.settings.avoidance.rearm_delay_s:
+            self.mode = Mode.CRUISE
+            events.append("rearmed")
+        if self.mode is Mode.CRUISE:
+            self.hold = self._capture(state)
+            if fresh and feature is not None:
+                self._engage(state, feature)
+                events.append("engaged")
+        if self.mode in (Mode.AVOID, Mode.HOLD):
+            output = self._avoid(state, feature if fresh else None, events)
+        else:
+            output = self._cruise_output(state, events)
+        self._last_time = state.time_s
+        self.last_output = output
+        for event in output.events:
+            self.counters.events.append((state.time_s, event))
+        return output
+
+    # ----------------------------------------------------------------- modes
+    def _capture(self, state: AircraftState) -> FlightCondition:
+        speed = self.settings.model.forward_speed_mps
+        return FlightCondition(state.yaw, float(state.position_ned[2]), speed)
+
+    def _engage(self, state: AircraftState, feature: FeatureMeasurement) -> None:
+        a = self.settings.avoidance
+        if a.reference_mode == "fixed":
+            sigma_ref, gamma_ref = a.sigma_ref, a.gamma_ref
+        else:  # mirror onto the side where the object first appears
+            offset = abs(math.pi / 2 - a.sigma_ref)
+            sigma_ref = math.pi / 2 - offset if feature.sigma <= math.pi / 2 else \
+                math.pi / 2 + offset
+            side = 1.0 if float(wrap_to_pi(feature.gamma)) >= 0 else -1.0
+            gamma_ref = side * abs(a.gamma_ref)
+        self.reference = np.array([state.yaw, 0.0, 0.0, sigma_ref, gamma_ref])
+        self.mode = Mode.AVOID
+        self._engaged_at = state.time_s
+        self._armed = False
+        self.solver.reset()
+        self.counters.engagements += 1
+
+    def _avoid(self, state: AircraftState, feature: FeatureMeasurement | None,
+               events: list[str]) -> AvoiderOutput:
+        a = self.settings.avoidance
+        predicted = False
+        if feature is not None:
+            self._last_feature = feature
+            self._predicted = np.array([feature.sigma, feature.gamma])
+            if self.mode is Mode.HOLD:
+                self.mode = Mode.AVOID
+                events.append("reacquired")
+        else:
+            predicted = True
+            self._propagate_feature(state)
+            lost_for = state.time_s - (self._last_feature.time_s if self._last_feature else 0.0)
+            if self.mode is Mode.AVOID and lost_for > a.lost_feature_timeout_s:
+                events.append("feature_lost")
+                if a.on_feature_lost == "resume":
+                    return self._stop(state, events, "stopped_feature_lost")
+                self.mode = Mode.HOLD
+        if self.mode is Mode.HOLD:
+            hold = FlightCondition(self.reference[0] if self.reference is not None else state.yaw,
+                                   self.hold.down if self.hold else 0.0, 0.0)
+            return self._cruise_output(state, events, hold)
+        assert self._predicted is not None and self.reference is not None
+        if predicted:
+            self.counters.predicted_features += 1
+        x0 = np.array([state.yaw, state.v_down, state.yaw_rate, *self._predicted])
+        result = self.solver.solve(x0, self.reference)
+        if result.ok and result.cost > a.stop_threshold:
+            self._armed = True
+        elapsed = state.time_s - self._engaged_at
+        if (result.ok and self._armed and elapsed >= a.min_avoid_time_s
+                and result.cost <= a.stop_threshold):
+            return self._stop(state, events, "stopped", result)
+        return AvoiderOutput(
+            state.time_s, self.mode, float(result.command[0]), float(result.command[1]),
+            self.settings.model.forward_speed_mps, 0.0, result.cost, self.reference.copy(),
+            result, predicted, tuple(events),
+        )
+
+    def _stop(self, state: AircraftState, events: list[str], event: str,
+              result: SolveResult | None = None) -> AvoiderOutput:
+        events.append(event)
+        self.mode = Mode.RESUME
+        self._stopped_at = state.time_s
+        self.counters.stops += 1
+        output = self._cruise_output(state, events)
+        if result is not None:  # keep the J_OPT that triggered the stop in the record
+            output = AvoiderOutput(**{**output.__dict__, "cost": result.cost, "solve": result})
+        return output
+
+    def _propagate_feature(self, state: AircraftState) -> None:
+        """Predict (σ, γ) over the elapsed time with the process model (16)–(17)."""
+        if self._predicted is None or self._last_time is None:
+            return
+        dt = max(0.0, state.time_s - self._last_time)
+        m = self.settings.model
+        sigma, gamma = self._predicted
+        sigma_dot = (-math.cos(sigma) * math.cos(gamma) * m.forward_speed_mps
+                     + math.sin(sigma) * state.v_down) / m.reference_range_m
+        gamma_dot = (math.sin(gamma) * m.forward_speed_mps
+                     / (m.reference_range_m * max(math.sin(sigma), 1e-3)) - state.yaw_rate)
+        b = self.settings.bounds
+        self._predicted = np.array([
+            float(np.clip(sigma + dt * sigma_dot, b.sigma_min, b.sigma_max)),
+            float(wrap_to_pi(gamma + dt * gamma_dot)),
+        ])
+
+    def _cruise_output(self, state: AircraftState, events: list[str],
+                       target: FlightCondition | None = None) -> AvoiderOutput:
+        """Hold ``target`` (default: the captured flight condition) with P loops."""
+        target = target or self.hold or self._capture(state)
+        a, b, m = self.settings.avoidance, self.settings.bounds, self.settings.model
+        yaw_rate = a.heading_gain * float(angle_diff(target.yaw, state.yaw))
+        v_down_ref = np.clip(a.altitude_gain * (target.down - state.position_ned[2]),
+                             b.v_z_min, b.v_z_max)
+        accel_down = a.vertical_speed_gain * (v_down_ref - state.v_down)
+        thrust = m.mass_kg * (m.gravity_mps2 - accel_down)  # eq. (9) inverted, z down
+        return AvoiderOutput(
+            state.time_s, self.mode,
+            float(np.clip(thrust, b.thrust_min_n, b.thrust_max_n)),
+            float(np.clip(yaw_rate, b.yaw_rate_cmd_min, b.yaw_rate_cmd_max)),
+            target.forward_speed, 0.0, math.nan, None, None, False, tuple(events),
+        )
+
+    def _safe_repeat(self, state: AircraftState, event: str) -> AvoiderOutput:
+        """On a rejected state: repeat the last command, or hover with no yaw rate."""
+        m = self.settings.model
+        last = self.last_output
+        if last is None:
+            return AvoiderOutput(state.time_s, self.mode, m.hover_thrust_n, 0.0, 0.0, 0.0,
+                                 math.nan, None, None, False, (event,))
+        return AvoiderOutput(**{**last.__dict__, "events": (event,)})

@@ -1,0 +1,1 @@
+"""Closed-loop simulator: plant, object, sensors and the paper's scenarios (no ROS)."""

@@ -1,0 +1,191 @@
+"""The closed loop of fig. 3 around the simulated aircraft, object and sensors.
+
+Ticks at the mocap rate; the controllers run every ``Ts`` and the camera at its own rate
+(both must be integer multiples of the tick). Per control step: the newest feature whose
+processing delay has elapsed → avoider (VPC) → lateral LQRIs → tilt feed-forward → plant.
+The same core objects are what the ROS nodes wrap.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from spherical_vpc_ros.core.angles import angle_diff
+from spherical_vpc_ros.core.derotation import derotate
+from spherical_vpc_ros.core.errors import ConfigError
+from spherical_vpc_ros.core.estimation import EstimatorSettings, MocapEstimator
+from spherical_vpc_ros.core.lqri import LateralController, tilt_compensated_thrust
+from spherical_vpc_ros.core.state import AircraftState
+from spherical_vpc_ros.core.vpc.avoider import Mode, VpcAvoider
+from spherical_vpc_ros.core.vpc.solver import VpcSolver
+from spherical_vpc_ros.sim.plant import PlantCommand, PlantParameters, PlantState, QuadrotorPlant
+from spherical_vpc_ros.sim.scenario import Scenario
+from spherical_vpc_ros.sim.sensors import DelayLine, FeatureSensor, MocapSensor, body_bearing
+
+#: Columns of the recorded time series (units in the README).
+COLUMNS = (
+    "t", "north", "east", "down", "yaw", "roll", "pitch", "v_forward_true", "v_lateral_true",
+    "v_down_true", "yaw_rate_true", "v_forward_est", "v_lateral_est", "v_down_est",
+    "yaw_rate_est", "object_north", "object_east", "object_down", "range", "sigma_true",
+    "gamma_true", "sigma_meas", "gamma_meas", "sigma_ref", "gamma_ref", "yaw_ref", "mode",
+    "cost", "thrust_cmd", "yaw_rate_cmd", "pitch_cmd", "roll_cmd", "solve_time_ms",
+    "iterations", "solve_ok",
+)
+MODE_CODES = {Mode.CRUISE: 0, Mode.AVOID: 1, Mode.HOLD: 2, Mode.RESUME: 3}
+
+
+@dataclass
+class SimulationResult:
+    """A finished run: time series (one row per control step), metrics, events."""
+
+    scenario: Scenario
+    series: dict[str, np.ndarray]
+    metrics: dict[str, Any]
+    events: list[tuple[float, str]] = field(default_factory=list)
+
+
+def _ratio(period: float, tick: float, name: str) -> int:
+    ratio = round(period / tick)
+    if ratio < 1 or not math.isclose(ratio * tick, period, rel_tol=1e-6):
+        raise ConfigError(f"{name} period {period} s must be a multiple of the mocap period "
+                          f"{tick} s")
+    return ratio
+
+
+def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> SimulationResult:
+    """Simulate one encounter and compute its metrics."""
+    wall_start = time.perf_counter()
+    rng = np.random.default_rng(scenario.seed)
+    settings = scenario.vpc
+    Ts = settings.solver.sample_time_s
+    tick = 1.0 / scenario.mocap.rate_hz
+    control_every = _ratio(Ts, tick, "controller")
+    camera_every = _ratio(1.0 / scenario.sensor.rate_hz, tick, "camera")
+
+    a = scenario.aircraft
+    c, s = math.cos(a.yaw), math.sin(a.yaw)
+    truth = PlantState(position=np.array(a.position_ned, dtype=float),
+                       velocity=np.array([c * a.forward_speed_mps, s * a.forward_speed_mps, 0.0]),
+                       yaw=a.yaw)
+    m = settings.model
+    plant = QuadrotorPlant(PlantParameters(mass_kg=m.mass_kg, gravity_mps2=m.gravity_mps2,
+                                           yaw_damping=m.yaw_damping), truth)
+    estimator = MocapEstimator(EstimatorSettings(
+        position_noise_m=max(scenario.mocap.position_noise_m, 1e-4),
+        yaw_noise_rad=max(scenario.mocap.yaw_noise_rad, 1e-4),
+        yaw_damping=m.yaw_damping, mass_kg=m.mass_kg, gravity_mps2=m.gravity_mps2))
+    mocap = MocapSensor(scenario.mocap, rng)
+    camera = FeatureSensor(scenario.sensor, rng)
+    delay = DelayLine(scenario.sensor.delay_s)
+    avoider = VpcAvoider(settings, solver)
+    lateral = LateralController(mass_kg=m.mass_kg, gravity_mps2=m.gravity_mps2)
+    wind_mean = np.array(scenario.wind.velocity_ned, dtype=float)
+
+    object_start = np.array(scenario.object.position_ned, dtype=float)
+    object_velocity = np.array(scenario.object.velocity_ned, dtype=float)
+    command = PlantCommand(m.hover_thrust_n, 0.0, 0.0, 0.0)
+    rows: list[list[float]] = []
+    n_ticks = round(scenario.duration_s / tick)
+    resume_at: float | None = None
+    for i in range(n_ticks + 1):
+        t = i * tick
+        object_ned = object_start + object_velocity * t
+        sample = mocap.sample(t, truth)
+        estimator.add_mocap(t, sample.position_ned, sample.yaw, roll=sample.roll,
+                            pitch=sample.pitch, yaw_rate_cmd=command.yaw_rate,
+                            thrust_n=command.thrust_n)
+        if i % camera_every == 0:
+            delay.push(camera.capture(t, truth, object_ned, sample.roll, sample.pitch))
+        if i % control_every == 0:
+            feature = delay.pop_ready(t)
+            est = estimator.state()
+            est = AircraftState(**{**est.__dict__, "time_s": t})
+            out = avoider.step(est, feature)
+            pitch_cmd, roll_cmd = lateral.step(est.v_forward, est.v_lateral,
+                                               out.forward_speed_ref, out.lateral_speed_ref)
+            thrust = tilt_compensated_thrust(out.thrust_n, est.roll, est.pitch)
+            command = PlantCommand(thrust, out.yaw_rate_cmd, pitch_cmd, roll_cmd)
+            rows.append(_row(t, truth, est, object_ned, feature, out, command))
+            if out.mode is Mode.RESUME and resume_at is None:
+                resume_at = t
+            if (resume_at is not None and scenario.stop_after_resume_s is not None
+                    and t - resume_at >= scenario.stop_after_resume_s):
+                break
+        if i < n_ticks:
+            wind = wind_mean + rng.normal(0.0, scenario.wind.gust_std_mps, 3) \
+                if scenario.wind.gust_std_mps > 0 else wind_mean
+            plant.advance(command, tick, wind, scenario.wind.drag_per_s)
+    wall = time.perf_counter() - wall_start
+    series = {name: np.array([r[j] for r in rows]) for j, name in enumerate(COLUMNS)}
+    events = list(avoider.counters.events)
+    metrics = compute_metrics(scenario, series, events, avoider, wall)
+    metrics["camera_misses"] = camera.misses
+    metrics["camera_out_of_view"] = camera.out_of_view
+    return SimulationResult(scenario, series, metrics, events)
+
+
+def _row(t: float, truth: PlantState, est: AircraftState, object_ned: np.ndarray, feature: Any,
+         out: Any, command: PlantCommand) -> list[float]:
+    level = truth.level_velocity()
+    true_features = derotate(body_bearing(truth, object_ned), truth.roll, truth.pitch)
+    ref = out.reference if out.reference is not None else np.full(5, np.nan)
+    solve = out.solve
+    return [
+        t, *truth.position, truth.yaw, truth.roll, truth.pitch, *level, truth.yaw_rate,
+        est.v_forward, est.v_lateral, est.v_down, est.yaw_rate, *object_ned,
+        float(np.linalg.norm(object_ned - truth.position)), *true_features,
+        feature.sigma if feature is not None else np.nan,
+        feature.gamma if feature is not None else np.nan,
+        ref[3], ref[4], ref[0], MODE_CODES[out.mode], out.cost, command.thrust_n,
+        command.yaw_rate, command.pitch, command.roll,
+        solve.solve_time_s * 1e3 if solve is not None else np.nan,
+        solve.iterations if solve is not None else 0, 1.0 if solve is not None and solve.ok
+        else (0.0 if solve is not None else np.nan),
+    ]
+
+
+def compute_metrics(scenario: Scenario, series: dict[str, np.ndarray],
+                    events: list[tuple[float, str]], avoider: VpcAvoider,
+                    wall_s: float) -> dict[str, Any]:
+    """The per-run figures written to ``metrics.json``."""
+    t = series["t"]
+    min_index = int(np.argmin(series["range"]))
+    stop_times = [time_s for time_s, name in events if name.startswith("stopped")]
+    stop_time = stop_times[0] if stop_times else None
+    avoiding = series["mode"] == MODE_CODES[Mode.AVOID]
+    if np.any(avoiding):
+        last = int(np.flatnonzero(avoiding)[-1])
+        d_sigma = series["sigma_true"][last] - series["sigma_ref"][last]
+        d_gamma = float(angle_diff(series["gamma_true"][last], series["gamma_ref"][last]))
+        final_error = math.degrees(math.hypot(d_sigma, d_gamma))
+    else:
+        final_error = None
+    solve_ms = series["solve_time_ms"][np.isfinite(series["solve_time_ms"])]
+    duration = float(t[-1]) if len(t) else 0.0
+    radius = scenario.object.safety_radius_m
+    return {
+        "scenario": scenario.name,
+        "seed": scenario.seed,
+        "duration_s": duration,
+        "min_range_m": float(series["range"][min_index]),
+        "min_range_time_s": float(t[min_index]),
+        "safety_radius_m": radius,
+        "violated_safety": bool(series["range"][min_index] < radius),
+        "stop_time_s": stop_time,
+        "expected_stop_time_s": scenario.expected_stop_time_s,
+        "engaged_time_s": next((ts for ts, n in events if n == "engaged"), None),
+        "final_feature_error_deg": final_error,
+        "solver_ms_median": float(np.median(solve_ms)) if len(solve_ms) else None,
+        "solver_ms_max": float(np.max(solve_ms)) if len(solve_ms) else None,
+        "solver_steps": int(len(solve_ms)),
+        "solver_failures": int(avoider.solver.counters.failures),
+        "rejected_features": avoider.counters.rejected_features,
+        "predicted_features": avoider.counters.predicted_features,
+        "realtime_factor": duration / wall_s if wall_s > 0 else None,
+        "wall_time_s": wall_s,
+    }

@@ -1,0 +1,160 @@
+"""Scenario files (YAML): one encounter's geometry, sensors, controller settings and seed.
+
+Every key is documented in ``config/scenarios/README.md``; unknown keys are refused so that a
+typo never silently falls back to a default.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+
+from spherical_vpc_ros.core.errors import ConfigError
+from spherical_vpc_ros.core.vpc.settings import VpcSettings
+
+SensorMode = Literal["virtual", "camera"]
+
+
+@dataclass(frozen=True)
+class AircraftInit:
+    """Initial aircraft state (world NED)."""
+
+    position_ned: tuple[float, float, float] = (-2.0, -0.2, -1.0)
+    yaw: float = 0.0
+    forward_speed_mps: float = 0.2
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """The object: start position, constant velocity (NED) and its safety sphere."""
+
+    position_ned: tuple[float, float, float] = (0.0, 0.0, -0.5)
+    velocity_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    safety_radius_m: float = 0.5
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """A perspective camera approximating a section of the sphere (fig. 1a)."""
+
+    width: int = 640
+    height: int = 480
+    horizontal_fov: float = math.radians(90.0)
+    mount_azimuth: float = 3 * math.pi / 4
+    mount_elevation: float = 0.0
+    pixel_noise_px: float = 0.5
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """Feature sensor: the paper's virtual point (full sphere) or a real camera section."""
+
+    mode: SensorMode = "virtual"
+    rate_hz: float = 25.0
+    feature_noise: float = math.radians(0.1)  # virtual point: σ of σ and γ noise (rad)
+    delay_s: float = 0.0  # image-processing delay
+    miss_probability: float = 0.0
+    detect_after_s: float = 0.0  # the object is first seen at this time
+    camera: CameraSpec = field(default_factory=CameraSpec)
+
+
+@dataclass(frozen=True)
+class MocapSpec:
+    """Mocap position + yaw stream."""
+
+    rate_hz: float = 100.0
+    position_noise_m: float = 0.001
+    yaw_noise_rad: float = 0.003
+
+
+@dataclass(frozen=True)
+class WindSpec:
+    """Constant wind plus white gusts (NED, m/s), acting through linear drag."""
+
+    velocity_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gust_std_mps: float = 0.0
+    drag_per_s: float = 0.3
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One encounter."""
+
+    name: str = "encounter"
+    description: str = ""
+    duration_s: float = 30.0
+    seed: int = 0
+    stop_after_resume_s: float | None = 4.0  # end the run this long after RESUME (None: never)
+    expected_stop_time_s: float | None = None  # the paper's figure, if it gives one
+    stop_time_tolerance_s: float = 3.0
+    aircraft: AircraftInit = field(default_factory=AircraftInit)
+    object: ObjectSpec = field(default_factory=ObjectSpec)
+    sensor: SensorSpec = field(default_factory=SensorSpec)
+    mocap: MocapSpec = field(default_factory=MocapSpec)
+    wind: WindSpec = field(default_factory=WindSpec)
+    vpc: VpcSettings = field(default_factory=VpcSettings)
+
+    def __post_init__(self) -> None:
+        if not self.duration_s > 0:
+            raise ConfigError(f"duration_s = {self.duration_s}: allowed > 0")
+        if not self.sensor.rate_hz > 0 or not self.mocap.rate_hz > 0:
+            raise ConfigError("sensor.rate_hz and mocap.rate_hz must be > 0")
+        if not 0 <= self.sensor.miss_probability < 1:
+            raise ConfigError(f"sensor.miss_probability = {self.sensor.miss_probability}: "
+                              "allowed [0, 1)")
+        if self.sensor.delay_s < 0:
+            raise ConfigError("sensor.delay_s must be ≥ 0")
+        if self.object.safety_radius_m <= 0:
+            raise ConfigError("object.safety_radius_m must be > 0")
+
+    @property
+    def object_speed(self) -> float:
+        """‖v_object‖ (m/s)."""
+        return float(np.linalg.norm(self.object.velocity_ned))
+
+
+def _build(cls: type, data: dict[str, Any], where: str) -> Any:
+    known = {f.name: f for f in fields(cls)}
+    kwargs: dict[str, Any] = {}
+    for key, value in (data or {}).items():
+        name = key[:-4] if key.endswith("_deg") else key
+        if name not in known:
+            raise ConfigError(f"unknown scenario key {where}{key}; allowed {sorted(known)}")
+        default = getattr(cls(), name) if name != "vpc" else None
+        if name == "vpc":
+            value = VpcSettings.from_dict(value)
+        elif hasattr(default, "__dataclass_fields__"):
+            value = _build(type(default), value, f"{where}{name}.")
+        elif key.endswith("_deg"):
+            value = math.radians(float(value))
+        elif isinstance(default, tuple):
+            value = tuple(float(v) for v in value)
+            if len(value) != len(default):
+                raise ConfigError(f"{where}{key} needs {len(default)} numbers")
+        elif isinstance(default, float) and value is not None:
+            value = float(value)
+        kwargs[name] = value
+    return cls(**kwargs)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load and validate a scenario YAML."""
+    with open(path, encoding="utf-8") as stream:
+        data = yaml.safe_load(stream) or {}
+    data.setdefault("name", Path(path).stem)
+    return _build(Scenario, data, "")
+
+
+def scenario_from_dict(data: dict[str, Any]) -> Scenario:
+    """Build a scenario from a mapping (same keys as the YAML)."""
+    return _build(Scenario, data, "")
+
+
+def with_seed(scenario: Scenario, seed: int) -> Scenario:
+    """A copy with another seed."""
+    return replace(scenario, seed=seed)
