@@ -36,9 +36,17 @@ class EstimatorSettings:
     max_gap_s: float = 0.5  # longer gaps re-initialise the filters
 
     def __post_init__(self) -> None:
-        for name in ("position_noise_m", "yaw_noise_rad", "accel_noise", "yaw_accel_noise",
-                     "vertical_accel_noise", "yaw_damping", "mass_kg", "gravity_mps2",
-                     "max_gap_s"):
+        for name in (
+            "position_noise_m",
+            "yaw_noise_rad",
+            "accel_noise",
+            "yaw_accel_noise",
+            "vertical_accel_noise",
+            "yaw_damping",
+            "mass_kg",
+            "gravity_mps2",
+            "max_gap_s",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 from spherical_vpc_ros.core.errors import ConfigError
@@ -86,11 +94,13 @@ class MocapEkf:
         """Start at a measurement with zero velocity and wide velocity uncertainty."""
         s = self.settings
         self.filter.x = np.array([*position_ned, 0.0, 0.0, 0.0, yaw, 0.0])
-        self.filter.P = np.diag([s.position_noise_m**2] * 3 + [1.0] * 3
-                                + [s.yaw_noise_rad**2, 1.0])
+        self.filter.P = np.diag(
+            [s.position_noise_m**2] * 3 + [1.0] * 3 + [s.yaw_noise_rad**2, 1.0]
+        )
 
-    def predict(self, dt: float, yaw_rate_cmd: float | None = None,
-                thrust_n: float | None = None) -> None:
+    def predict(
+        self, dt: float, yaw_rate_cmd: float | None = None, thrust_n: float | None = None
+    ) -> None:
         """Propagate by dt seconds (first order in dt for the body-velocity rotation)."""
         f, s = self.filter, self.settings
         n, e, d, vf, vl, vd, psi, w = f.x
@@ -123,9 +133,12 @@ class MocapEkf:
         # and on the yaw rate.
         q3, q2, q1 = dt**3 / 3, dt**2 / 2, dt
         Q = np.zeros((8, 8))
-        for pos, vel, q in ((N, V_FWD, s.accel_noise), (E, V_LAT, s.accel_noise),
-                            (D, V_DOWN, s.vertical_accel_noise),
-                            (YAW, YAW_RATE, s.yaw_accel_noise)):
+        for pos, vel, q in (
+            (N, V_FWD, s.accel_noise),
+            (E, V_LAT, s.accel_noise),
+            (D, V_DOWN, s.vertical_accel_noise),
+            (YAW, YAW_RATE, s.yaw_accel_noise),
+        ):
             Q[pos, pos], Q[vel, vel] = q * q3, q * q1
             Q[pos, vel] = Q[vel, pos] = q * q2
         f.x = x
@@ -133,8 +146,12 @@ class MocapEkf:
 
     def update(self, position_ned: FloatArray, yaw: float) -> None:
         """Fuse one mocap sample (yaw residual wrapped to (−π, π])."""
-        self.filter.update(np.array([*position_ned, yaw]), lambda _x: _H_MOCAP,
-                           lambda x: _H_MOCAP @ x, residual=_wrapped_yaw_residual)
+        self.filter.update(
+            np.array([*position_ned, yaw]),
+            lambda _x: _H_MOCAP,
+            lambda x: _H_MOCAP @ x,
+            residual=_wrapped_yaw_residual,
+        )
         self.filter.x[YAW] = _wrap(self.filter.x[YAW])
 
 
@@ -163,13 +180,24 @@ class MocapEstimator:
         """True once a first valid sample has been fused."""
         return self.time_s is not None
 
-    def add_mocap(self, time_s: float, position_ned: FloatArray, yaw: float, *,
-                  roll: float = 0.0, pitch: float = 0.0, yaw_rate_cmd: float | None = None,
-                  thrust_n: float | None = None) -> bool:
+    def add_mocap(
+        self,
+        time_s: float,
+        position_ned: FloatArray,
+        yaw: float,
+        *,
+        roll: float = 0.0,
+        pitch: float = 0.0,
+        yaw_rate_cmd: float | None = None,
+        thrust_n: float | None = None,
+    ) -> bool:
         """Fuse a mocap sample stamped ``time_s``; False if it was rejected (and counted)."""
         p = np.asarray(position_ned, dtype=np.float64)
-        if not (np.all(np.isfinite(p)) and p.shape == (3,)
-                and np.all(np.isfinite([time_s, yaw, roll, pitch]))):
+        if not (
+            np.all(np.isfinite(p))
+            and p.shape == (3,)
+            and np.all(np.isfinite([time_s, yaw, roll, pitch]))
+        ):
             self.counters.rejected_non_finite += 1
             return False
         if self.time_s is not None and time_s <= self.time_s:
@@ -193,9 +221,15 @@ class MocapEstimator:
             raise RuntimeError("no mocap sample has been fused yet")
         x = self.ekf.filter.x
         return AircraftState(
-            time_s=self.time_s, position_ned=x[[N, E, D]].copy(), yaw=float(x[YAW]),
-            roll=self._attitude[0], pitch=self._attitude[1], v_forward=float(x[V_FWD]),
-            v_lateral=float(x[V_LAT]), v_down=float(x[V_DOWN]), yaw_rate=float(x[YAW_RATE]),
+            time_s=self.time_s,
+            position_ned=x[[N, E, D]].copy(),
+            yaw=float(x[YAW]),
+            roll=self._attitude[0],
+            pitch=self._attitude[1],
+            v_forward=float(x[V_FWD]),
+            v_lateral=float(x[V_LAT]),
+            v_down=float(x[V_DOWN]),
+            yaw_rate=float(x[YAW_RATE]),
         )
 
     def covariance(self) -> FloatArray:

@@ -88,23 +88,36 @@ class LqriAxis:
 class LateralController:
     """Forward (pitch) and lateral (roll) LQRIs, with hover-linearisation feed-forward."""
 
-    def __init__(self, settings: LqriSettings | None = None, *, mass_kg: float = 0.71,
-                 gravity_mps2: float = 9.81) -> None:
+    def __init__(
+        self,
+        settings: LqriSettings | None = None,
+        *,
+        mass_kg: float = 0.71,
+        gravity_mps2: float = 9.81,
+    ) -> None:
         self.settings = settings or LqriSettings()
         thrust_over_mass = gravity_mps2  # linearised about hover, T = m g
         self.forward = LqriAxis(-thrust_over_mass, self.settings)
         self.lateral = LqriAxis(+thrust_over_mass, self.settings)
         self.mass_kg, self.gravity = mass_kg, gravity_mps2
 
-    def step(self, v_forward: float, v_lateral: float, forward_ref: float, lateral_ref: float,
-             ) -> tuple[float, float]:
+    def step(
+        self,
+        v_forward: float,
+        v_lateral: float,
+        forward_ref: float,
+        lateral_ref: float,
+    ) -> tuple[float, float]:
         """(pitch, roll) commands in rad (FRD: pitch up positive, roll right positive)."""
-        return (self.forward.step(v_forward, forward_ref),
-                self.lateral.step(v_lateral, lateral_ref))
+        return (
+            self.forward.step(v_forward, forward_ref),
+            self.lateral.step(v_lateral, lateral_ref),
+        )
 
 
-def tilt_compensated_thrust(thrust_n: float, roll: float, pitch: float,
-                            max_factor: float = 1.3) -> float:
+def tilt_compensated_thrust(
+    thrust_n: float, roll: float, pitch: float, max_factor: float = 1.3
+) -> float:
     """Feed-forward of §II-C: keep the vertical thrust component at u_T while tilted."""
     factor = 1.0 / max(math.cos(roll) * math.cos(pitch), 1.0 / max_factor)
     return thrust_n * factor

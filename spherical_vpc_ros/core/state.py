@@ -29,8 +29,16 @@ class AircraftState:
 
     def is_finite(self) -> bool:
         """True when every field is a finite number."""
-        scalars = (self.time_s, self.yaw, self.roll, self.pitch, self.v_forward,
-                   self.v_lateral, self.v_down, self.yaw_rate)
+        scalars = (
+            self.time_s,
+            self.yaw,
+            self.roll,
+            self.pitch,
+            self.v_forward,
+            self.v_lateral,
+            self.v_down,
+            self.yaw_rate,
+        )
         return bool(np.all(np.isfinite(scalars)) and np.all(np.isfinite(self.position_ned)))
 
 
@@ -44,5 +52,7 @@ class FeatureMeasurement:
 
     def is_valid(self) -> bool:
         """Finite and away from the poles (where γ is undefined)."""
-        return bool(np.isfinite([self.time_s, self.sigma, self.gamma]).all()
-                    and 1e-6 < self.sigma < np.pi - 1e-6)
+        return bool(
+            np.isfinite([self.time_s, self.sigma, self.gamma]).all()
+            and 1e-6 < self.sigma < np.pi - 1e-6
+        )

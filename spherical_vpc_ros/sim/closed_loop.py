@@ -29,12 +29,41 @@ from spherical_vpc_ros.sim.sensors import DelayLine, FeatureSensor, MocapSensor,
 
 #: Columns of the recorded time series (units in the README).
 COLUMNS = (
-    "t", "north", "east", "down", "yaw", "roll", "pitch", "v_forward_true", "v_lateral_true",
-    "v_down_true", "yaw_rate_true", "v_forward_est", "v_lateral_est", "v_down_est",
-    "yaw_rate_est", "object_north", "object_east", "object_down", "range", "sigma_true",
-    "gamma_true", "sigma_meas", "gamma_meas", "sigma_ref", "gamma_ref", "yaw_ref", "mode",
-    "cost", "thrust_cmd", "yaw_rate_cmd", "pitch_cmd", "roll_cmd", "solve_time_ms",
-    "iterations", "solve_ok",
+    "t",
+    "north",
+    "east",
+    "down",
+    "yaw",
+    "roll",
+    "pitch",
+    "v_forward_true",
+    "v_lateral_true",
+    "v_down_true",
+    "yaw_rate_true",
+    "v_forward_est",
+    "v_lateral_est",
+    "v_down_est",
+    "yaw_rate_est",
+    "object_north",
+    "object_east",
+    "object_down",
+    "range",
+    "sigma_true",
+    "gamma_true",
+    "sigma_meas",
+    "gamma_meas",
+    "sigma_ref",
+    "gamma_ref",
+    "yaw_ref",
+    "mode",
+    "cost",
+    "thrust_cmd",
+    "yaw_rate_cmd",
+    "pitch_cmd",
+    "roll_cmd",
+    "solve_time_ms",
+    "iterations",
+    "solve_ok",
 )
 MODE_CODES = {Mode.CRUISE: 0, Mode.AVOID: 1, Mode.HOLD: 2, Mode.RESUME: 3}
 
@@ -52,8 +81,9 @@ class SimulationResult:
 def _ratio(period: float, tick: float, name: str) -> int:
     ratio = round(period / tick)
     if ratio < 1 or not math.isclose(ratio * tick, period, rel_tol=1e-6):
-        raise ConfigError(f"{name} period {period} s must be a multiple of the mocap period "
-                          f"{tick} s")
+        raise ConfigError(
+            f"{name} period {period} s must be a multiple of the mocap period {tick} s"
+        )
     return ratio
 
 
@@ -69,16 +99,25 @@ def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> Simu
 
     a = scenario.aircraft
     c, s = math.cos(a.yaw), math.sin(a.yaw)
-    truth = PlantState(position=np.array(a.position_ned, dtype=float),
-                       velocity=np.array([c * a.forward_speed_mps, s * a.forward_speed_mps, 0.0]),
-                       yaw=a.yaw)
+    truth = PlantState(
+        position=np.array(a.position_ned, dtype=float),
+        velocity=np.array([c * a.forward_speed_mps, s * a.forward_speed_mps, 0.0]),
+        yaw=a.yaw,
+    )
     m = settings.model
-    plant = QuadrotorPlant(PlantParameters(mass_kg=m.mass_kg, gravity_mps2=m.gravity_mps2,
-                                           yaw_damping=m.yaw_damping), truth)
-    estimator = MocapEstimator(EstimatorSettings(
-        position_noise_m=max(scenario.mocap.position_noise_m, 1e-4),
-        yaw_noise_rad=max(scenario.mocap.yaw_noise_rad, 1e-4),
-        yaw_damping=m.yaw_damping, mass_kg=m.mass_kg, gravity_mps2=m.gravity_mps2))
+    plant = QuadrotorPlant(
+        PlantParameters(mass_kg=m.mass_kg, gravity_mps2=m.gravity_mps2, yaw_damping=m.yaw_damping),
+        truth,
+    )
+    estimator = MocapEstimator(
+        EstimatorSettings(
+            position_noise_m=max(scenario.mocap.position_noise_m, 1e-4),
+            yaw_noise_rad=max(scenario.mocap.yaw_noise_rad, 1e-4),
+            yaw_damping=m.yaw_damping,
+            mass_kg=m.mass_kg,
+            gravity_mps2=m.gravity_mps2,
+        )
+    )
     mocap = MocapSensor(scenario.mocap, rng)
     camera = FeatureSensor(scenario.sensor, rng)
     delay = DelayLine(scenario.sensor.delay_s)
@@ -96,9 +135,15 @@ def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> Simu
         t = i * tick
         object_ned = object_start + object_velocity * t
         sample = mocap.sample(t, truth)
-        estimator.add_mocap(t, sample.position_ned, sample.yaw, roll=sample.roll,
-                            pitch=sample.pitch, yaw_rate_cmd=command.yaw_rate,
-                            thrust_n=command.thrust_n)
+        estimator.add_mocap(
+            t,
+            sample.position_ned,
+            sample.yaw,
+            roll=sample.roll,
+            pitch=sample.pitch,
+            yaw_rate_cmd=command.yaw_rate,
+            thrust_n=command.thrust_n,
+        )
         if i % camera_every == 0:
             delay.push(camera.capture(t, truth, object_ned, sample.roll, sample.pitch))
         if i % control_every == 0:
@@ -106,19 +151,26 @@ def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> Simu
             est = estimator.state()
             est = AircraftState(**{**est.__dict__, "time_s": t})
             out = avoider.step(est, feature)
-            pitch_cmd, roll_cmd = lateral.step(est.v_forward, est.v_lateral,
-                                               out.forward_speed_ref, out.lateral_speed_ref)
+            pitch_cmd, roll_cmd = lateral.step(
+                est.v_forward, est.v_lateral, out.forward_speed_ref, out.lateral_speed_ref
+            )
             thrust = tilt_compensated_thrust(out.thrust_n, est.roll, est.pitch)
             command = PlantCommand(thrust, out.yaw_rate_cmd, pitch_cmd, roll_cmd)
             rows.append(_row(t, truth, est, object_ned, feature, out, command))
             if out.mode is Mode.RESUME and resume_at is None:
                 resume_at = t
-            if (resume_at is not None and scenario.stop_after_resume_s is not None
-                    and t - resume_at >= scenario.stop_after_resume_s):
+            if (
+                resume_at is not None
+                and scenario.stop_after_resume_s is not None
+                and t - resume_at >= scenario.stop_after_resume_s
+            ):
                 break
         if i < n_ticks:
-            wind = wind_mean + rng.normal(0.0, scenario.wind.gust_std_mps, 3) \
-                if scenario.wind.gust_std_mps > 0 else wind_mean
+            wind = (
+                wind_mean + rng.normal(0.0, scenario.wind.gust_std_mps, 3)
+                if scenario.wind.gust_std_mps > 0
+                else wind_mean
+            )
             plant.advance(command, tick, wind, scenario.wind.drag_per_s)
     wall = time.perf_counter() - wall_start
     series = {name: np.array([r[j] for r in rows]) for j, name in enumerate(COLUMNS)}
@@ -129,29 +181,58 @@ def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> Simu
     return SimulationResult(scenario, series, metrics, events)
 
 
-def _row(t: float, truth: PlantState, est: AircraftState, object_ned: np.ndarray, feature: Any,
-         out: Any, command: PlantCommand) -> list[float]:
+def _row(
+    t: float,
+    truth: PlantState,
+    est: AircraftState,
+    object_ned: np.ndarray,
+    feature: Any,
+    out: Any,
+    command: PlantCommand,
+) -> list[float]:
     level = truth.level_velocity()
     true_features = derotate(body_bearing(truth, object_ned), truth.roll, truth.pitch)
     ref = out.reference if out.reference is not None else np.full(5, np.nan)
     solve = out.solve
     return [
-        t, *truth.position, truth.yaw, truth.roll, truth.pitch, *level, truth.yaw_rate,
-        est.v_forward, est.v_lateral, est.v_down, est.yaw_rate, *object_ned,
-        float(np.linalg.norm(object_ned - truth.position)), *true_features,
+        t,
+        *truth.position,
+        truth.yaw,
+        truth.roll,
+        truth.pitch,
+        *level,
+        truth.yaw_rate,
+        est.v_forward,
+        est.v_lateral,
+        est.v_down,
+        est.yaw_rate,
+        *object_ned,
+        float(np.linalg.norm(object_ned - truth.position)),
+        *true_features,
         feature.sigma if feature is not None else np.nan,
         feature.gamma if feature is not None else np.nan,
-        ref[3], ref[4], ref[0], MODE_CODES[out.mode], out.cost, command.thrust_n,
-        command.yaw_rate, command.pitch, command.roll,
+        ref[3],
+        ref[4],
+        ref[0],
+        MODE_CODES[out.mode],
+        out.cost,
+        command.thrust_n,
+        command.yaw_rate,
+        command.pitch,
+        command.roll,
         solve.solve_time_s * 1e3 if solve is not None else np.nan,
-        solve.iterations if solve is not None else 0, 1.0 if solve is not None and solve.ok
-        else (0.0 if solve is not None else np.nan),
+        solve.iterations if solve is not None else 0,
+        1.0 if solve is not None and solve.ok else (0.0 if solve is not None else np.nan),
     ]
 
 
-def compute_metrics(scenario: Scenario, series: dict[str, np.ndarray],
-                    events: list[tuple[float, str]], avoider: VpcAvoider,
-                    wall_s: float) -> dict[str, Any]:
+def compute_metrics(
+    scenario: Scenario,
+    series: dict[str, np.ndarray],
+    events: list[tuple[float, str]],
+    avoider: VpcAvoider,
+    wall_s: float,
+) -> dict[str, Any]:
     """The per-run figures written to ``metrics.json``."""
     t = series["t"]
     min_index = int(np.argmin(series["range"]))
@@ -182,7 +263,7 @@ def compute_metrics(scenario: Scenario, series: dict[str, np.ndarray],
         "final_feature_error_deg": final_error,
         "solver_ms_median": float(np.median(solve_ms)) if len(solve_ms) else None,
         "solver_ms_max": float(np.max(solve_ms)) if len(solve_ms) else None,
-        "solver_steps": int(len(solve_ms)),
+        "solver_steps": len(solve_ms),
         "solver_failures": int(avoider.solver.counters.failures),
         "rejected_features": avoider.counters.rejected_features,
         "predicted_features": avoider.counters.predicted_features,

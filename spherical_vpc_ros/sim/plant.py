@@ -40,8 +40,14 @@ class PlantState:
 
     def copy(self) -> PlantState:
         """Deep copy."""
-        return PlantState(self.position.copy(), self.velocity.copy(), self.yaw, self.yaw_rate,
-                          self.roll, self.pitch)
+        return PlantState(
+            self.position.copy(),
+            self.velocity.copy(),
+            self.yaw,
+            self.yaw_rate,
+            self.roll,
+            self.pitch,
+        )
 
     def level_velocity(self) -> FloatArray:
         """(v_forward, v_lateral, v_down) in the yaw-only level frame."""
@@ -63,14 +69,20 @@ class PlantCommand:
 class QuadrotorPlant:
     """Integrates the aircraft under a held command."""
 
-    def __init__(self, params: PlantParameters, state: PlantState, *, step_s: float = 0.002,
-                 ) -> None:
+    def __init__(
+        self,
+        params: PlantParameters,
+        state: PlantState,
+        *,
+        step_s: float = 0.002,
+    ) -> None:
         self.params = params
         self.state = state
         self.step_s = step_s
 
-    def advance(self, command: PlantCommand, duration_s: float, wind_ned: FloatArray,
-                drag_per_s: float) -> None:
+    def advance(
+        self, command: PlantCommand, duration_s: float, wind_ned: FloatArray, drag_per_s: float
+    ) -> None:
         """Hold ``command`` for ``duration_s`` seconds (integer number of internal steps)."""
         p, s = self.params, self.state
         n = max(1, round(duration_s / self.step_s))

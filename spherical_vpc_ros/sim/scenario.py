@@ -105,8 +105,9 @@ class Scenario:
         if not self.sensor.rate_hz > 0 or not self.mocap.rate_hz > 0:
             raise ConfigError("sensor.rate_hz and mocap.rate_hz must be > 0")
         if not 0 <= self.sensor.miss_probability < 1:
-            raise ConfigError(f"sensor.miss_probability = {self.sensor.miss_probability}: "
-                              "allowed [0, 1)")
+            raise ConfigError(
+                f"sensor.miss_probability = {self.sensor.miss_probability}: allowed [0, 1)"
+            )
         if self.sensor.delay_s < 0:
             raise ConfigError("sensor.delay_s must be ≥ 0")
         if self.object.safety_radius_m <= 0:

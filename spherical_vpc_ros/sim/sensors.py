@@ -79,8 +79,14 @@ class FeatureSensor:
         self.misses = 0
         self.out_of_view = 0
 
-    def capture(self, time_s: float, truth: PlantState, object_ned: FloatArray,
-                roll_est: float, pitch_est: float) -> FeatureMeasurement | None:
+    def capture(
+        self,
+        time_s: float,
+        truth: PlantState,
+        object_ned: FloatArray,
+        roll_est: float,
+        pitch_est: float,
+    ) -> FeatureMeasurement | None:
         """Image the object at ``time_s`` (None if missed or not visible)."""
         if time_s < self.spec.detect_after_s:
             return None
@@ -98,15 +104,16 @@ class FeatureSensor:
                 if not projection.valid[0]:
                     self.out_of_view += 1
                     return None
-                pixel = projection.pixels + self.rng.normal(0.0, self.spec.camera.pixel_noise_px,
-                                                            (1, 2))
+                pixel = projection.pixels + self.rng.normal(
+                    0.0, self.spec.camera.pixel_noise_px, (1, 2)
+                )
                 pixel = np.clip(pixel, 0, [self.camera.width, self.camera.height])
-                sigma, gamma = pixel_to_level_features(self.camera, pixel, roll_est,
-                                                       pitch_est)[0]
+                sigma, gamma = pixel_to_level_features(self.camera, pixel, roll_est, pitch_est)[0]
         except GeometryError:
             return None
-        return FeatureMeasurement(time_s, float(sigma), float(math.atan2(math.sin(gamma),
-                                                                         math.cos(gamma))))
+        return FeatureMeasurement(
+            time_s, float(sigma), float(math.atan2(math.sin(gamma), math.cos(gamma)))
+        )
 
 
 class DelayLine:

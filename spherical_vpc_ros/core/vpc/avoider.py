@@ -1,9 +1,16 @@
 """The avoider: mode logic CRUISE → AVOID → RESUME around the VPC solver (paper §IV-A).
 
 * CRUISE – no object: hold the flight condition (heading, altitude, forward speed).
-* AVOID – the object is seen: the references s* are chosen from the first detection on the
-  object's side (σ* ≠ π/2, |γ*| ≥ π/2 for a divergent spiral), ψ* is the heading at
-  detection, and the VPC flies the spiral. It stops the first time J_OPT ≤ ε once avoidance
+* AVOID – the object is seen: after ``engage_window_s`` of detections the references s* are
+  chosen on one side (σ* ≠ π/2 mirrored to the object's vertical side, |γ*| ≥ π/2 for a
+  divergent spiral), ψ* is the heading at detection, and the VPC flies the spiral. The
+  lateral side is the object's side at first detection (``position``, the paper's rule) or,
+  by default (``los_rate``), the sense in which the line of sight turns in the world during
+  the window — the rule of the road: a line of sight turning right keeps the object on the
+  right (turn left, pass behind it), one turning left keeps it on the left. For a static
+  object both rules agree; for a crossing object ``position`` can turn the aircraft into
+  the object's path. A line of sight turning slower than ``los_rate_threshold`` falls back
+  to ``position``. It stops the first time J_OPT ≤ ε once avoidance
   has engaged for ``min_avoid_time_s`` and J_OPT has been above ε (J starts large).
 * HOLD – the feature has been lost for longer than ``lost_feature_timeout_s`` (after being
   predicted with the model until then) and ``on_feature_lost = hold``: stop forward motion,
@@ -95,6 +102,7 @@ class VpcAvoider:
         self._last_feature: FeatureMeasurement | None = None
         self._predicted: np.ndarray | None = None  # (σ, γ) propagated while the feature is lost
         self._last_time: float | None = None
+        self._window: list[tuple[float, float, float]] = []  # (t, world LOS azimuth, σ)
         self.last_output: AvoiderOutput | None = None
 
     # ----------------------------------------------------------------- public API
@@ -113,13 +121,15 @@ class VpcAvoider:
         fresh = feature is not None and (
             self._last_feature is None or feature.time_s > self._last_feature.time_s
         )
-        if self.mode is Mode.RESUME and state.time_s - self._stopped_at >= \
-                self.settings.avoidance.rearm_delay_s:
+        if (
+            self.mode is Mode.RESUME
+            and state.time_s - self._stopped_at >= self.settings.avoidance.rearm_delay_s
+        ):
             self.mode = Mode.CRUISE
             events.append("rearmed")
         if self.mode is Mode.CRUISE:
             self.hold = self._capture(state)
-            if fresh and feature is not None:
+            if fresh and feature is not None and self._window_complete(state, feature):
                 self._engage(state, feature)
                 events.append("engaged")
         if self.mode in (Mode.AVOID, Mode.HOLD):
@@ -137,16 +147,41 @@ class VpcAvoider:
         speed = self.settings.model.forward_speed_mps
         return FlightCondition(state.yaw, float(state.position_ned[2]), speed)
 
+    def _window_complete(self, state: AircraftState, feature: FeatureMeasurement) -> bool:
+        """Collect detections until they span ``engage_window_s``."""
+        if (
+            self._window
+            and feature.time_s - self._window[-1][0]
+            > self.settings.avoidance.lost_feature_timeout_s
+        ):
+            self._window.clear()  # a stale partial window says nothing about the LOS rate
+        self._window.append((feature.time_s, state.yaw + feature.gamma, feature.sigma))
+        return feature.time_s - self._window[0][0] >= self.settings.avoidance.engage_window_s
+
+    def _lateral_side(self, feature: FeatureMeasurement) -> float:
+        """+1 to keep the object on the right (γ* > 0), −1 on the left."""
+        a = self.settings.avoidance
+        position_side = 1.0 if float(wrap_to_pi(feature.gamma)) >= 0 else -1.0
+        if a.side_selection == "position" or len(self._window) < 3:
+            return position_side
+        times = np.array([w[0] for w in self._window])
+        azimuth = np.unwrap([w[1] for w in self._window])
+        rate = float(np.polyfit(times - times[0], azimuth, 1)[0])  # NED: > 0 turns right
+        if abs(rate) < a.los_rate_threshold:
+            return position_side
+        return 1.0 if rate > 0 else -1.0
+
     def _engage(self, state: AircraftState, feature: FeatureMeasurement) -> None:
         a = self.settings.avoidance
         if a.reference_mode == "fixed":
             sigma_ref, gamma_ref = a.sigma_ref, a.gamma_ref
-        else:  # mirror onto the side where the object first appears
+        else:  # mirror onto the side where the object appears
             offset = abs(math.pi / 2 - a.sigma_ref)
-            sigma_ref = math.pi / 2 - offset if feature.sigma <= math.pi / 2 else \
-                math.pi / 2 + offset
-            side = 1.0 if float(wrap_to_pi(feature.gamma)) >= 0 else -1.0
-            gamma_ref = side * abs(a.gamma_ref)
+            sigma_ref = (
+                math.pi / 2 - offset if feature.sigma <= math.pi / 2 else math.pi / 2 + offset
+            )
+            gamma_ref = self._lateral_side(feature) * abs(a.gamma_ref)
+        self._window.clear()
         self.reference = np.array([state.yaw, 0.0, 0.0, sigma_ref, gamma_ref])
         self.mode = Mode.AVOID
         self._engaged_at = state.time_s
@@ -154,8 +189,9 @@ class VpcAvoider:
         self.solver.reset()
         self.counters.engagements += 1
 
-    def _avoid(self, state: AircraftState, feature: FeatureMeasurement | None,
-               events: list[str]) -> AvoiderOutput:
+    def _avoid(
+        self, state: AircraftState, feature: FeatureMeasurement | None, events: list[str]
+    ) -> AvoiderOutput:
         a = self.settings.avoidance
         predicted = False
         if feature is not None:
@@ -174,8 +210,11 @@ class VpcAvoider:
                     return self._stop(state, events, "stopped_feature_lost")
                 self.mode = Mode.HOLD
         if self.mode is Mode.HOLD:
-            hold = FlightCondition(self.reference[0] if self.reference is not None else state.yaw,
-                                   self.hold.down if self.hold else 0.0, 0.0)
+            hold = FlightCondition(
+                self.reference[0] if self.reference is not None else state.yaw,
+                self.hold.down if self.hold else 0.0,
+                0.0,
+            )
             return self._cruise_output(state, events, hold)
         assert self._predicted is not None and self.reference is not None
         if predicted:
@@ -185,17 +224,34 @@ class VpcAvoider:
         if result.ok and result.cost > a.stop_threshold:
             self._armed = True
         elapsed = state.time_s - self._engaged_at
-        if (result.ok and self._armed and elapsed >= a.min_avoid_time_s
-                and result.cost <= a.stop_threshold):
+        if (
+            result.ok
+            and self._armed
+            and elapsed >= a.min_avoid_time_s
+            and result.cost <= a.stop_threshold
+        ):
             return self._stop(state, events, "stopped", result)
         return AvoiderOutput(
-            state.time_s, self.mode, float(result.command[0]), float(result.command[1]),
-            self.settings.model.forward_speed_mps, 0.0, result.cost, self.reference.copy(),
-            result, predicted, tuple(events),
+            state.time_s,
+            self.mode,
+            float(result.command[0]),
+            float(result.command[1]),
+            self.settings.model.forward_speed_mps,
+            0.0,
+            result.cost,
+            self.reference.copy(),
+            result,
+            predicted,
+            tuple(events),
         )
 
-    def _stop(self, state: AircraftState, events: list[str], event: str,
-              result: SolveResult | None = None) -> AvoiderOutput:
+    def _stop(
+        self,
+        state: AircraftState,
+        events: list[str],
+        event: str,
+        result: SolveResult | None = None,
+    ) -> AvoiderOutput:
         events.append(event)
         self.mode = Mode.RESUME
         self._stopped_at = state.time_s
@@ -212,31 +268,48 @@ class VpcAvoider:
         dt = max(0.0, state.time_s - self._last_time)
         m = self.settings.model
         sigma, gamma = self._predicted
-        sigma_dot = (-math.cos(sigma) * math.cos(gamma) * m.forward_speed_mps
-                     + math.sin(sigma) * state.v_down) / m.reference_range_m
-        gamma_dot = (math.sin(gamma) * m.forward_speed_mps
-                     / (m.reference_range_m * max(math.sin(sigma), 1e-3)) - state.yaw_rate)
+        sigma_dot = (
+            -math.cos(sigma) * math.cos(gamma) * m.forward_speed_mps
+            + math.sin(sigma) * state.v_down
+        ) / m.reference_range_m
+        gamma_dot = (
+            math.sin(gamma)
+            * m.forward_speed_mps
+            / (m.reference_range_m * max(math.sin(sigma), 1e-3))
+            - state.yaw_rate
+        )
         b = self.settings.bounds
-        self._predicted = np.array([
-            float(np.clip(sigma + dt * sigma_dot, b.sigma_min, b.sigma_max)),
-            float(wrap_to_pi(gamma + dt * gamma_dot)),
-        ])
+        self._predicted = np.array(
+            [
+                float(np.clip(sigma + dt * sigma_dot, b.sigma_min, b.sigma_max)),
+                float(wrap_to_pi(gamma + dt * gamma_dot)),
+            ]
+        )
 
-    def _cruise_output(self, state: AircraftState, events: list[str],
-                       target: FlightCondition | None = None) -> AvoiderOutput:
+    def _cruise_output(
+        self, state: AircraftState, events: list[str], target: FlightCondition | None = None
+    ) -> AvoiderOutput:
         """Hold ``target`` (default: the captured flight condition) with P loops."""
         target = target or self.hold or self._capture(state)
         a, b, m = self.settings.avoidance, self.settings.bounds, self.settings.model
         yaw_rate = a.heading_gain * float(angle_diff(target.yaw, state.yaw))
-        v_down_ref = np.clip(a.altitude_gain * (target.down - state.position_ned[2]),
-                             b.v_z_min, b.v_z_max)
+        v_down_ref = np.clip(
+            a.altitude_gain * (target.down - state.position_ned[2]), b.v_z_min, b.v_z_max
+        )
         accel_down = a.vertical_speed_gain * (v_down_ref - state.v_down)
         thrust = m.mass_kg * (m.gravity_mps2 - accel_down)  # eq. (9) inverted, z down
         return AvoiderOutput(
-            state.time_s, self.mode,
+            state.time_s,
+            self.mode,
             float(np.clip(thrust, b.thrust_min_n, b.thrust_max_n)),
             float(np.clip(yaw_rate, b.yaw_rate_cmd_min, b.yaw_rate_cmd_max)),
-            target.forward_speed, 0.0, math.nan, None, None, False, tuple(events),
+            target.forward_speed,
+            0.0,
+            math.nan,
+            None,
+            None,
+            False,
+            tuple(events),
         )
 
     def _safe_repeat(self, state: AircraftState, event: str) -> AvoiderOutput:
@@ -244,6 +317,17 @@ class VpcAvoider:
         m = self.settings.model
         last = self.last_output
         if last is None:
-            return AvoiderOutput(state.time_s, self.mode, m.hover_thrust_n, 0.0, 0.0, 0.0,
-                                 math.nan, None, None, False, (event,))
+            return AvoiderOutput(
+                state.time_s,
+                self.mode,
+                m.hover_thrust_n,
+                0.0,
+                0.0,
+                0.0,
+                math.nan,
+                None,
+                None,
+                False,
+                (event,),
+            )
         return AvoiderOutput(**{**last.__dict__, "events": (event,)})

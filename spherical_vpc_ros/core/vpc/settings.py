@@ -26,6 +26,7 @@ N_CONTROLS = 2
 SolverMode = Literal["converged", "rti"]
 LostBehaviour = Literal["hold", "resume"]
 ReferenceMode = Literal["first_detection", "fixed"]
+SideSelection = Literal["position", "los_rate"]
 
 
 def _require(condition: bool, name: str, allowed: str, value: object) -> None:
@@ -155,6 +156,9 @@ class AvoidanceSettings:
     reference_mode: ReferenceMode = "first_detection"
     sigma_ref: float = math.radians(80.0)  # σ*; mirrored to the object's side if automatic
     gamma_ref: float = math.radians(110.0)  # γ*; sign taken from the object's side if automatic
+    side_selection: SideSelection = "los_rate"  # how the spiral's side is chosen
+    engage_window_s: float = 0.4  # detections collected before engaging (LOS-rate estimate)
+    los_rate_threshold: float = 0.01  # rad/s; slower LOS rotation falls back to position
     stop_threshold: float = 0.6  # ε on J_OPT
     min_avoid_time_s: float = 2.0  # J_OPT ≤ ε is only a stop after this long in AVOID
     lost_feature_timeout_s: float = 0.5  # predict the feature with the model this long
@@ -182,7 +186,24 @@ class AvoidanceSettings:
         _require(
             self.stop_threshold > 0, "avoidance.stop_threshold", "> 0 (ε)", self.stop_threshold
         )
-        for name in ("min_avoid_time_s", "lost_feature_timeout_s", "rearm_delay_s"):
+        _require(
+            self.side_selection in ("position", "los_rate"),
+            "avoidance.side_selection",
+            "'position' or 'los_rate'",
+            self.side_selection,
+        )
+        _require(
+            self.los_rate_threshold >= 0,
+            "avoidance.los_rate_threshold",
+            "≥ 0 rad/s",
+            self.los_rate_threshold,
+        )
+        for name in (
+            "min_avoid_time_s",
+            "lost_feature_timeout_s",
+            "rearm_delay_s",
+            "engage_window_s",
+        ):
             value = getattr(self, name)
             _require(value >= 0 and math.isfinite(value), f"avoidance.{name}", "≥ 0 s", value)
         _require(
