@@ -27,9 +27,9 @@ class EstimatorSettings:
 
     position_noise_m: float = 0.002  # mocap position σ
     yaw_noise_rad: float = 0.005  # mocap yaw σ
-    accel_noise: float = 1.0  # horizontal acceleration spectral density, (m/s²)²·s
-    yaw_accel_noise: float = 2.0  # yaw acceleration spectral density, (rad/s²)²·s
-    vertical_accel_noise: float = 1.0  # (m/s²)²·s
+    accel_noise: float = 0.1  # horizontal acceleration spectral density, (m/s²)²·s
+    yaw_accel_noise: float = 0.3  # yaw acceleration spectral density, (rad/s²)²·s
+    vertical_accel_noise: float = 0.1  # (m/s²)²·s
     yaw_damping: float = 5.9  # λ, when the yaw-rate command is given
     mass_kg: float = 0.71
     gravity_mps2: float = 9.81

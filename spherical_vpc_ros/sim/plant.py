@@ -1,9 +1,10 @@
 """The simulated quadrotor: translational and yaw dynamics (eqs. 9–13), attitude lag, wind.
 
-Integrated in world NED with a fixed step finer than the controller's (RK4 would be overkill
-for these smooth, mostly linear dynamics; semi-implicit Euler at 2 ms is well converged —
-the tests check it against a finer step). Body FRD: pitch θ up positive, roll φ right-wing-
-down positive; the thrust vector in the level frame is (T/m)(−sin θ cos φ, sin φ, −cos θ cos φ).
+Integrated in world NED with a fixed step finer than the controller's: Euler velocities,
+trapezoidal positions and the exact yaw-rate decay at 2 ms are well converged for these
+smooth dynamics (the tests check against a 10× finer step). Body FRD: pitch θ up positive,
+roll φ right wing down positive; the specific thrust in the level frame is
+(T/m)(−sin θ cos φ, sin φ, −cos θ cos φ).
 """
 
 from __future__ import annotations
@@ -108,10 +109,14 @@ class QuadrotorPlant:
             a_lat = thrust_over_mass * math.sin(s.roll)
             a_down = p.gravity_mps2 - thrust_over_mass * math.cos(s.pitch) * cos_roll
             c, sn = math.cos(s.yaw), math.sin(s.yaw)
-            vn += h * (c * a_fwd - sn * a_lat - drag_per_s * (vn - wn))
-            ve += h * (sn * a_fwd + c * a_lat - drag_per_s * (ve - we))
-            vd += h * (a_down - drag_per_s * (vd - wd))
-            pn, pe, pd = pn + h * vn, pe + h * ve, pd + h * vd
+            vn_new = vn + h * (c * a_fwd - sn * a_lat - drag_per_s * (vn - wn))
+            ve_new = ve + h * (sn * a_fwd + c * a_lat - drag_per_s * (ve - we))
+            vd_new = vd + h * (a_down - drag_per_s * (vd - wd))
+            # Trapezoidal position update (second order).
+            pn += 0.5 * h * (vn + vn_new)
+            pe += 0.5 * h * (ve + ve_new)
+            pd += 0.5 * h * (vd + vd_new)
+            vn, ve, vd = vn_new, ve_new, vd_new
         s.position = np.array([pn, pe, pd])
         s.velocity = np.array([vn, ve, vd])
         s.yaw = math.atan2(math.sin(s.yaw), math.cos(s.yaw))

@@ -90,9 +90,10 @@ class _BufferedCall:
         for i, array in enumerate(self.outputs):
             self._buffer.set_res(i, memoryview(array))
 
-    def __call__(self) -> list[np.ndarray]:
+    def __call__(self) -> list[np.ndarray] | None:
+        """Evaluate; None if the function reported failure (e.g. an infeasible QP)."""
         self._trigger()
-        return self.outputs
+        return None if self._buffer.ret() != 0 else self.outputs
 
 
 class VpcSolver:
@@ -149,9 +150,16 @@ class VpcSolver:
         kkt = np.inf
         iterations = 0
         for iterations in range(1, max_iter + 1):  # noqa: B007 (used after the loop)
-            controls_next, kkt_out, qp_violation = self._iterate()
+            outputs = self._iterate()
+            if outputs is None:  # the compiled QP solver reported failure
+                status = "qp_failed"
+                break
+            controls_next, kkt_out, qp_violation = outputs
             kkt = float(kkt_out[0])
-            if not float(qp_violation[0]) <= QP_FEASIBILITY_TOLERANCE:  # also catches NaN
+            if not (
+                float(qp_violation[0]) <= QP_FEASIBILITY_TOLERANCE  # also catches NaN
+                and np.all(np.isfinite(controls_next))
+            ):
                 status = "qp_failed"
                 break
             self._controls[:] = controls_next
@@ -163,7 +171,10 @@ class VpcSolver:
                 break
         if status not in ("converged", "rti"):
             return self._fallback(status, start, iterations, kkt)
-        states_out, cost_out, _ = self._evaluate()
+        evaluated = self._evaluate()
+        if evaluated is None:
+            return self._fallback("qp_failed", start, iterations, kkt)
+        states_out, cost_out, _ = evaluated
         controls = self._controls.reshape(self._N, N_CONTROLS).copy()
         states = states_out.reshape(N_STATES, self._N + 1, order="F").T.copy()
         cost = float(cost_out[0])

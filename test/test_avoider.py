@@ -1,0 +1,155 @@
+"""Mode logic of the avoider: one test per transition, lost features, bad inputs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
+from spherical_vpc_ros.core.vpc.avoider import Mode, VpcAvoider
+from spherical_vpc_ros.core.vpc.settings import VpcSettings
+from spherical_vpc_ros.sim.closed_loop import run_scenario
+from spherical_vpc_ros.sim.scenario import scenario_from_dict
+
+
+def _state(t: float, **kw) -> AircraftState:
+    return AircraftState(time_s=t, position_ned=np.array([0.0, 0.0, -1.0]), **kw)
+
+
+def _feature(t: float, sigma_deg: float = 75.0, gamma_deg: float = 8.0) -> FeatureMeasurement:
+    return FeatureMeasurement(t, math.radians(sigma_deg), math.radians(gamma_deg))
+
+
+@pytest.fixture(scope="module")
+def fig5_run():
+    scenario = scenario_from_dict(
+        {
+            "name": "fig5_like",
+            "duration_s": 40.0,
+            "stop_after_resume_s": 6.0,
+            "vpc": {
+                "avoidance": {
+                    "gamma_ref_deg": 110,
+                    "sigma_ref_deg": 80,
+                    "stop_threshold": 0.6,
+                    "rearm_delay_s": 3.0,
+                }
+            },
+        }
+    )
+    return run_scenario(scenario)
+
+
+def test_cruise_to_avoid_engages_after_the_window_with_side_references():
+    settings = VpcSettings().with_overrides(avoidance={"engage_window_s": 0.2})
+    avoider = VpcAvoider(settings)
+    out = avoider.step(_state(0.0), None)
+    assert out.mode is Mode.CRUISE and math.isnan(out.cost)
+    t = 0.04
+    while avoider.mode is Mode.CRUISE:
+        out = avoider.step(_state(t), _feature(t))
+        t += 0.04
+        assert t < 1.0
+    assert out.mode is Mode.AVOID and "engaged" in out.events
+    assert t - 0.04 >= 0.2 - 1e-9
+    sigma_ref, gamma_ref = out.reference[3], out.reference[4]
+    assert sigma_ref == pytest.approx(math.radians(80))  # object below: σ* < 90°
+    assert gamma_ref == pytest.approx(math.radians(110))  # object right: γ* > 0
+    assert out.solve is not None and out.solve.ok
+
+
+def test_object_above_and_left_mirrors_the_references():
+    settings = VpcSettings().with_overrides(
+        avoidance={"engage_window_s": 0.0, "side_selection": "position"}
+    )
+    avoider = VpcAvoider(settings)
+    out = avoider.step(_state(0.0), _feature(0.0, sigma_deg=104, gamma_deg=-6))
+    assert out.mode is Mode.AVOID
+    assert out.reference[3] == pytest.approx(math.radians(100))
+    assert out.reference[4] == pytest.approx(math.radians(-110))
+
+
+def test_los_rate_picks_the_side_the_line_of_sight_turns_to():
+    settings = VpcSettings().with_overrides(avoidance={"engage_window_s": 0.4})
+    avoider = VpcAvoider(settings)
+    # Object on the right (γ > 0) but its line of sight turns left fast: keep it on the left.
+    t, out = 0.0, None
+    while avoider.mode is Mode.CRUISE:
+        out = avoider.step(_state(t), _feature(t, gamma_deg=8.0 - 10.0 * t))
+        t += 0.04
+    assert out.reference[4] == pytest.approx(math.radians(-110))
+
+
+def test_avoid_to_resume_fires_when_cost_falls_below_epsilon(fig5_run):
+    events = [name for _, name in fig5_run.events]
+    assert events[:2] == ["engaged", "stopped"]
+    m = fig5_run.metrics
+    assert m["stop_time_s"] is not None and m["stop_time_s"] > 2.0
+    t, series = fig5_run.series["t"], fig5_run.series
+    stop = int(np.searchsorted(t, m["stop_time_s"]))
+    assert series["cost"][stop] <= 0.6
+    assert np.nanmax(series["cost"][:stop]) > 0.6  # J started large
+    assert series["mode"][stop - 1] == 1 and series["mode"][stop] == 3
+    # At the stop the spiral has brought the heading back towards ψ* and s* is reached.
+    assert abs(series["yaw"][stop] - series["yaw_ref"][stop - 1]) < math.radians(25)
+    assert m["final_feature_error_deg"] < 2.0
+
+
+def test_resume_returns_to_the_held_flight_condition_then_rearms(fig5_run):
+    series = fig5_run.series
+    resumed = series["mode"] == 3
+    assert resumed.any()
+    last = int(np.flatnonzero(resumed)[-1])
+    assert abs(series["yaw"][last]) < math.radians(5)  # heading before detection was 0
+    assert abs(series["down"][last] - (-1.0)) < 0.1  # altitude held
+    assert abs(series["v_forward_true"][last] - 0.2) < 0.05
+    events = [name for _, name in fig5_run.events]
+    assert "rearmed" in events and events.index("rearmed") > events.index("stopped")
+
+
+def test_lost_feature_is_predicted_then_holds_then_reacquires():
+    settings = VpcSettings().with_overrides(
+        avoidance={"engage_window_s": 0.0, "lost_feature_timeout_s": 0.2}
+    )
+    avoider = VpcAvoider(settings)
+    avoider.step(_state(0.0), _feature(0.0))
+    out = avoider.step(_state(0.04), None)
+    assert out.mode is Mode.AVOID and out.feature_predicted and out.solve is not None
+    t = 0.08
+    while avoider.mode is Mode.AVOID:
+        out = avoider.step(_state(t), None)
+        t += 0.04
+    assert out.mode is Mode.HOLD and "feature_lost" in out.events
+    assert out.forward_speed_ref == 0.0
+    assert 0.2 < t < 0.4
+    out = avoider.step(_state(t), _feature(t))
+    assert out.mode is Mode.AVOID and "reacquired" in out.events
+
+
+def test_lost_feature_with_resume_policy_stops_avoidance():
+    settings = VpcSettings().with_overrides(
+        avoidance={
+            "engage_window_s": 0.0,
+            "lost_feature_timeout_s": 0.1,
+            "on_feature_lost": "resume",
+        }
+    )
+    avoider = VpcAvoider(settings)
+    avoider.step(_state(0.0), _feature(0.0))
+    for k in range(1, 6):
+        out = avoider.step(_state(0.04 * k), None)
+    assert out.mode is Mode.RESUME
+    assert "stopped_feature_lost" in [e for _, e in avoider.counters.events]
+
+
+def test_bad_inputs_are_counted_not_raised():
+    avoider = VpcAvoider(VpcSettings().with_overrides(avoidance={"engage_window_s": 0.0}))
+    out = avoider.step(_state(0.0, yaw=float("nan")), None)
+    assert avoider.counters.rejected_states == 1 and "state_rejected" in out.events
+    assert out.thrust_n == pytest.approx(avoider.settings.model.hover_thrust_n)
+    out = avoider.step(_state(0.04), FeatureMeasurement(0.04, float("nan"), 0.1))
+    assert avoider.counters.rejected_features == 1 and out.mode is Mode.CRUISE
+    out = avoider.step(_state(0.08), FeatureMeasurement(0.08, 0.0, 0.1))  # on the pole
+    assert avoider.counters.rejected_features == 2
