@@ -27,7 +27,6 @@ setup(
     entry_points={
         "console_scripts": [
             f"vpc_avoider = {PACKAGE}.nodes.vpc_avoider:main",
-            f"sphere_projector = {PACKAGE}.nodes.sphere_projector:main",
             f"svpc_sim = {PACKAGE}.sim.cli:main",
         ],
     },

@@ -13,11 +13,14 @@ Run: ``.venv/bin/python benchmarks/vpc_solver.py``.
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 import time
 
 import casadi as ca
 import numpy as np
 
+from spherical_vpc_ros.core.vpc.build import build_iteration
 from spherical_vpc_ros.core.vpc.model import discrete_model, model_parameter_vector
 from spherical_vpc_ros.core.vpc.ocp import (
     ParameterLayout,
@@ -113,8 +116,23 @@ def summary(name: str, times: np.ndarray, cost: float) -> tuple[float, float]:
     return median, p99
 
 
+def fresh_build_seconds(settings: VpcSettings) -> float:
+    """Code generation + compilation into an empty cache (what the first use costs)."""
+    with tempfile.TemporaryDirectory() as cache:
+        previous = os.environ.get("SVPC_CACHE_DIR")
+        os.environ["SVPC_CACHE_DIR"] = cache
+        try:
+            return build_iteration(settings).build_time_s
+        finally:
+            if previous is None:
+                del os.environ["SVPC_CACHE_DIR"]
+            else:
+                os.environ["SVPC_CACHE_DIR"] = previous
+
+
 def main() -> None:
     settings = VpcSettings()
+    fresh_s = fresh_build_seconds(settings)
     start = time.perf_counter()
     converged_step, converged_solver = project_controller(settings)
     build_s = time.perf_counter() - start
@@ -126,7 +144,8 @@ def main() -> None:
     rti_step, _ = project_controller(rti_settings)
 
     print(
-        f"cold start: build/load {build_s:.2f} s (compiled: {converged_solver.compiled}), "
+        f"cold start: code generation + compile into an empty cache {fresh_s:.1f} s; "
+        f"load from cache {build_s:.3f} s (compiled: {converged_solver.compiled}); "
         f"first solve {first_solve_us:.0f} µs"
     )
     print(f"{'controller':<28} {'median µs':>12} {'p99 µs':>12} {'closed-loop ΣJ':>16}")

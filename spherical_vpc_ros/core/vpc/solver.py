@@ -115,6 +115,22 @@ class VpcSolver:
         self.counters = SolverCounters()
         self.reset()
 
+    def update_settings(self, settings: VpcSettings) -> None:
+        """Take new weights, bounds and model constants (same structure) without rebuilding."""
+        old, new = self.settings.solver, settings.solver
+        if (old.horizon, old.sample_time_s, old.rk4_substeps) != (
+            new.horizon,
+            new.sample_time_s,
+            new.rk4_substeps,
+        ):
+            raise ValueError("horizon, sample time and substeps are fixed once built")
+        self.settings = settings
+        x0 = self._parameters[X0_SLICE].copy()
+        x_ref = self._parameters[X_REF_SLICE].copy()
+        self._parameters[:] = ParameterLayout(settings).pack(x0, x_ref)
+        self._hold = np.array([settings.model.hover_thrust_n, 0.0])
+        self._default_speed = settings.model.forward_speed_mps
+
     def reset(self) -> None:
         """Forget the warm start and the fallback plan (e.g. when avoidance engages)."""
         self._controls[:] = np.tile(self._hold, self._N)

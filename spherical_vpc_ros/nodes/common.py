@@ -1,0 +1,68 @@
+"""Shared node plumbing: QoS profiles, the Jazzy ``main`` pattern, diagnostics helpers."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+
+SENSOR_QOS = qos_profile_sensor_data
+COMMAND_QOS = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
+)
+LATCHED_QOS = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
+
+
+def diagnostic_array(
+    node: Node, name: str, level: bytes, message: str, values: dict[str, object]
+) -> DiagnosticArray:
+    """A one-status DiagnosticArray stamped with the node's clock."""
+    array = DiagnosticArray()
+    array.header.stamp = node.get_clock().now().to_msg()
+    status = DiagnosticStatus(
+        level=level,
+        name=f"{node.get_name()}: {name}",
+        message=message,
+        hardware_id=node.get_fully_qualified_name(),
+    )
+    status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+    array.status = [status]
+    return array
+
+
+def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """The Jazzy main pattern (ros2/demos): init, spin, clean shutdown on SIGINT."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as error:  # a configuration refused at start: say why, exit non-zero
+        if node is None:
+            rclpy.logging.get_logger("spherical_vpc_ros").fatal(f"cannot start: {error}")
+            code = 1
+        else:
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

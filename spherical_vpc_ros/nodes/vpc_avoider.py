@@ -1,0 +1,234 @@
+"""``vpc_avoider``: de-rotated feature + estimated state → VPC commands (paper §IV).
+
+Subscribes
+    ``feature`` (geometry_msgs/Vector3Stamped, sensor QoS): unit line of sight to the
+    object in ``base_stabilized`` (FLU, roll/pitch removed).
+    ``state`` (nav_msgs/Odometry, sensor QoS): estimated pose (ENU) and level-frame twist.
+Publishes (each control period Ts, on the node's clock — sim time when ``use_sim_time``)
+    ``vpc/setpoint`` (geometry_msgs/TwistStamped): forward/lateral speed references (m/s,
+    FLU ``base_stabilized``) and yaw-rate command (rad/s about ENU z, up).
+    ``vpc/thrust`` (geometry_msgs/WrenchStamped): thrust command u_T (N) as force.z, FLU.
+    ``vpc/cost`` (std_msgs/Float64): J_OPT (NaN outside AVOID).
+    ``vpc/mode`` (std_msgs/String, latched): cruise | avoid | hold | resume.
+    ``vpc/predicted_path`` (nav_msgs/Path): predicted headings over the horizon (poses at
+    the current position, orientation = predicted yaw; the VPC predicts no positions).
+    ``/diagnostics`` (diagnostic_msgs/DiagnosticArray), 1 Hz.
+Stale state (older than ``state_timeout_s``) or none: a safe hold command (hover thrust, zero
+yaw rate, zero speed references), counted and reported in diagnostics.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import replace
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from std_msgs.msg import Float64, String
+
+from spherical_vpc_ros.core.errors import GeometryError
+from spherical_vpc_ros.core.frames import enu_quaternion_from_euler_ned
+from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
+from spherical_vpc_ros.core.vpc.avoider import AvoiderOutput, VpcAvoider
+from spherical_vpc_ros.nodes.common import (
+    COMMAND_QOS,
+    LATCHED_QOS,
+    SENSOR_QOS,
+    diagnostic_array,
+    spin_node,
+)
+from spherical_vpc_ros.nodes.conversions import (
+    feature_from_msg,
+    seconds_to_stamp,
+    state_from_odometry,
+)
+from spherical_vpc_ros.nodes.params import ParamSpec, declare_parameters, install_validator
+from spherical_vpc_ros.nodes.vpc_avoider_schema import (
+    settings_from_parameters,
+    validation_error,
+    vpc_parameter_specs,
+)
+
+NODE_SPECS = [
+    ParamSpec(
+        "state_timeout_s", 0.2, "state older than this triggers the safe hold", "s", 0.01, 10.0
+    ),
+    ParamSpec("frame_id", "base_stabilized", "frame of the published setpoints"),
+    ParamSpec("world_frame_id", "odom", "frame of the predicted path"),
+]
+
+
+class VpcAvoiderNode(Node):
+    """Thin adapter around :class:`VpcAvoider`."""
+
+    def __init__(self) -> None:
+        super().__init__("vpc_avoider")
+        self._vpc_specs = vpc_parameter_specs()
+        values = declare_parameters(self, self._vpc_specs)
+        self._node_values = declare_parameters(self, NODE_SPECS)
+        reason = validation_error(values)
+        if reason is not None:
+            raise ValueError(f"invalid parameters: {reason}")
+        self.settings = settings_from_parameters(values)
+        self.avoider = VpcAvoider(self.settings)  # builds/loads the compiled solver once
+        install_validator(self, self._vpc_specs, validation_error, self._apply)
+        install_validator(self, NODE_SPECS, lambda _v: None, self._node_values.update)
+        self._state: AircraftState | None = None
+        self._feature: FeatureMeasurement | None = None
+        self.counters = {
+            "features": 0,
+            "features_rejected": 0,
+            "states": 0,
+            "states_rejected": 0,
+            "stale_state_steps": 0,
+            "steps": 0,
+        }
+        self.create_subscription(Vector3Stamped, "feature", self._on_feature, SENSOR_QOS)
+        self.create_subscription(Odometry, "state", self._on_state, SENSOR_QOS)
+        self._setpoint = self.create_publisher(TwistStamped, "vpc/setpoint", COMMAND_QOS)
+        self._thrust = self.create_publisher(WrenchStamped, "vpc/thrust", COMMAND_QOS)
+        self._cost = self.create_publisher(Float64, "vpc/cost", COMMAND_QOS)
+        self._mode = self.create_publisher(String, "vpc/mode", LATCHED_QOS)
+        self._path = self.create_publisher(Path, "vpc/predicted_path", COMMAND_QOS)
+        self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
+        self._last_mode = ""
+        self.create_timer(self.settings.solver.sample_time_s, self._on_timer)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(
+            f"VPC ready (compiled: {self.avoider.solver.compiled}, N = "
+            f"{self.settings.solver.horizon}, Ts = {self.settings.solver.sample_time_s} s)"
+        )
+
+    # ------------------------------------------------------------ parameters
+    def _apply(self, values: dict[str, Any]) -> None:
+        settings = settings_from_parameters(values)
+        self.settings = settings
+        self.avoider.settings = settings
+        self.avoider.solver.update_settings(settings)
+
+    # ------------------------------------------------------------ inputs
+    def _on_feature(self, msg: Vector3Stamped) -> None:
+        try:
+            feature = feature_from_msg(msg)
+        except GeometryError as error:
+            self.counters["features_rejected"] += 1
+            self.get_logger().warning(f"feature rejected: {error}", throttle_duration_sec=1.0)
+            return
+        self.counters["features"] += 1
+        self._feature = feature
+
+    def _on_state(self, msg: Odometry) -> None:
+        try:
+            self._state = state_from_odometry(msg)
+            self.counters["states"] += 1
+        except GeometryError as error:
+            self.counters["states_rejected"] += 1
+            self.get_logger().warning(f"state rejected: {error}", throttle_duration_sec=1.0)
+
+    # ------------------------------------------------------------ control step
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_timer(self) -> None:
+        now = self._now()
+        self.counters["steps"] += 1
+        state = self._state
+        timeout = float(self._node_values["state_timeout_s"])
+        if state is None or now - state.time_s > timeout or now < state.time_s - timeout:
+            self.counters["stale_state_steps"] += 1
+            self._publish_hold(now)
+            return
+        output = self.avoider.step(replace(state, time_s=now), self._feature)
+        self._publish(output, state)
+
+    def _publish_hold(self, now: float) -> None:
+        hover = self.settings.model.hover_thrust_n
+        self._publish_command(now, hover, 0.0, 0.0, 0.0)
+        self._publish_mode("hold_no_state")
+
+    def _publish_command(
+        self, now: float, thrust: float, yaw_rate_frd: float, forward: float, lateral_frd: float
+    ) -> None:
+        stamp = seconds_to_stamp(now)
+        frame = str(self._node_values["frame_id"])
+        setpoint = TwistStamped()
+        setpoint.header.stamp, setpoint.header.frame_id = stamp, frame
+        setpoint.twist.linear.x = forward
+        setpoint.twist.linear.y = -lateral_frd
+        setpoint.twist.angular.z = -yaw_rate_frd
+        self._setpoint.publish(setpoint)
+        wrench = WrenchStamped()
+        wrench.header.stamp, wrench.header.frame_id = stamp, "base_link"
+        wrench.wrench.force.z = thrust
+        self._thrust.publish(wrench)
+
+    def _publish_mode(self, mode: str) -> None:
+        if mode != self._last_mode:
+            self._mode.publish(String(data=mode))
+            self._last_mode = mode
+
+    def _publish(self, out: AvoiderOutput, state: AircraftState) -> None:
+        self._publish_command(
+            out.time_s,
+            out.thrust_n,
+            out.yaw_rate_cmd,
+            out.forward_speed_ref,
+            out.lateral_speed_ref,
+        )
+        self._cost.publish(Float64(data=float(out.cost)))
+        self._publish_mode(out.mode.value)
+        for event in out.events:
+            self.get_logger().info(f"t = {out.time_s:.2f} s: {event}")
+        if out.solve is not None and len(out.solve.states):
+            path = Path()
+            path.header.stamp = seconds_to_stamp(out.time_s)
+            path.header.frame_id = str(self._node_values["world_frame_id"])
+            for k, x in enumerate(out.solve.states):
+                pose = PoseStamped()
+                pose.header.stamp = seconds_to_stamp(
+                    out.time_s + k * self.settings.solver.sample_time_s
+                )
+                pose.header.frame_id = path.header.frame_id
+                e, n, d = state.position_ned[1], state.position_ned[0], state.position_ned[2]
+                pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = e, n, -d
+                q = enu_quaternion_from_euler_ned(0.0, 0.0, float(x[0]))
+                o = pose.pose.orientation
+                o.x, o.y, o.z, o.w = (float(v) for v in q)
+                path.poses.append(pose)
+            self._path.publish(path)
+
+    def _publish_diagnostics(self) -> None:
+        solver = self.avoider.solver.counters
+        last = self.avoider.last_output
+        solve_ms = (
+            last.solve.solve_time_s * 1e3
+            if last is not None and last.solve is not None
+            else math.nan
+        )
+        stale = self.counters["stale_state_steps"]
+        level = (
+            DiagnosticStatus.OK if solver.failures == 0 and stale == 0 else DiagnosticStatus.WARN
+        )
+        values = {
+            **self.counters,
+            "mode": self.avoider.mode.value,
+            "solver_failures": solver.failures,
+            "last_solve_ms": f"{solve_ms:.3f}",
+            "compiled": self.avoider.solver.compiled,
+        }
+        self._diagnostics.publish(
+            diagnostic_array(self, "vpc", level, self.avoider.mode.value, values)
+        )
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point (``ros2 run spherical_vpc_ros vpc_avoider``)."""
+    sys.exit(spin_node(VpcAvoiderNode, args))
+
+
+if __name__ == "__main__":
+    main()

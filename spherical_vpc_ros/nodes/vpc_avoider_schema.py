@@ -1,0 +1,149 @@
+"""Parameter schema of the ``vpc_avoider`` node: every field of :class:`VpcSettings`.
+
+Names are ``<section>.<field>``, values SI and radians (REP-103). Horizon, sample time and
+integrator substeps fix the compiled solver's structure: they are read-only at run time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import fields
+from typing import Any
+
+from spherical_vpc_ros.core.errors import ConfigError
+from spherical_vpc_ros.core.vpc.settings import VpcSettings
+from spherical_vpc_ros.nodes.params import ParamSpec, nested
+
+PI = math.pi
+#: name → (unit, description, minimum, maximum)
+DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
+    "model.mass_kg": ("kg", "aircraft mass m, eq. (9)", 0.01, 100.0),
+    "model.gravity_mps2": ("m/s^2", "gravitational acceleration g", 1.0, 20.0),
+    "model.yaw_damping": ("1/s", "yaw damping λ of eq. (10)", 0.1, 50.0),
+    "model.reference_range_m": ("m", "r*, fixed range used by the Jacobian (16)-(17)", 0.1, 1e3),
+    "model.forward_speed_mps": (
+        "m/s",
+        "v_x during avoidance; the lateral LQRI's reference",
+        0.0,
+        20.0,
+    ),
+    "cost.q_diag": ("", "diag Q over [ψ, v_z, ω_z, σ, γ] (stage cost (22)), all > 0", None, None),
+    "cost.r_diag": ("", "diag R over [u_T − m g, u_ω] (stage cost (22)), all ≥ 0", None, None),
+    "cost.p_diag": ("", "diag P over [ψ, v_z, ω_z, σ, γ] (terminal cost (23))", None, None),
+    "bounds.sigma_min": ("rad", "lower colatitude bound, eq. (24a)", 1e-3, PI),
+    "bounds.sigma_max": ("rad", "upper colatitude bound, eq. (24a)", 1e-3, PI),
+    "bounds.gamma_min": ("rad", "lower azimuth bound over the horizon (−inf: none)", None, None),
+    "bounds.gamma_max": ("rad", "upper azimuth bound over the horizon (inf: none)", None, None),
+    "bounds.thrust_min_n": ("N", "lower thrust command bound, eq. (24b)", 0.0, 1e4),
+    "bounds.thrust_max_n": ("N", "upper thrust command bound, eq. (24b)", 0.0, 1e4),
+    "bounds.yaw_rate_cmd_min": (
+        "rad/s",
+        "lower yaw-rate command bound (FRD), eq. (24b)",
+        -10.0,
+        10.0,
+    ),
+    "bounds.yaw_rate_cmd_max": (
+        "rad/s",
+        "upper yaw-rate command bound (FRD), eq. (24b)",
+        -10.0,
+        10.0,
+    ),
+    "bounds.v_z_min": (
+        "m/s",
+        "lower vertical-velocity bound (positive down), eq. (24c)",
+        -20.0,
+        20.0,
+    ),
+    "bounds.v_z_max": (
+        "m/s",
+        "upper vertical-velocity bound (positive down), eq. (24c)",
+        -20.0,
+        20.0,
+    ),
+    "bounds.omega_z_min": ("rad/s", "lower yaw-rate state bound, eq. (24c)", -10.0, 10.0),
+    "bounds.omega_z_max": ("rad/s", "upper yaw-rate state bound, eq. (24c)", -10.0, 10.0),
+    "solver.horizon": ("steps", "prediction = control horizon N (read-only)", 1, 200),
+    "solver.sample_time_s": ("s", "sample time Ts (read-only)", 1e-3, 1.0),
+    "solver.rk4_substeps": ("", "RK4 steps per sample (read-only)", 1, 20),
+    "solver.mode": ("", "'converged' (KKT ≤ tolerance) or 'rti' (one iteration)", None, None),
+    "solver.kkt_tolerance": ("", "KKT tolerance of the converged mode", 1e-12, 1.0),
+    "solver.max_iterations": ("", "SQP iteration limit of the converged mode", 1, 100),
+    "avoidance.reference_mode": (
+        "",
+        "'first_detection' (mirror s* to the object's side) or 'fixed'",
+        None,
+        None,
+    ),
+    "avoidance.side_selection": (
+        "",
+        "'los_rate' (rule of the road) or 'position' (paper)",
+        None,
+        None,
+    ),
+    "avoidance.engage_window_s": ("s", "detections collected before engaging", 0.0, 10.0),
+    "avoidance.los_rate_threshold": (
+        "rad/s",
+        "slower LOS rotation uses the position rule",
+        0.0,
+        10.0,
+    ),
+    "avoidance.sigma_ref": ("rad", "σ* (≠ π/2)", 1e-3, PI),
+    "avoidance.gamma_ref": ("rad", "γ* (|γ*| ≥ π/2 for a divergent spiral)", -PI, PI),
+    "avoidance.stop_threshold": ("", "ε: stop when J_OPT ≤ ε after engaging", 1e-9, 1e6),
+    "avoidance.min_avoid_time_s": ("s", "no stop before this long in AVOID", 0.0, 1e4),
+    "avoidance.lost_feature_timeout_s": ("s", "predict a lost feature this long", 0.0, 60.0),
+    "avoidance.on_feature_lost": ("", "'hold' (stop and wait) or 'resume'", None, None),
+    "avoidance.rearm_delay_s": ("s", "detections ignored this long after RESUME", 0.0, 1e4),
+    "avoidance.heading_gain": ("1/s", "cruise/resume heading loop gain", 1e-3, 100.0),
+    "avoidance.altitude_gain": ("1/s", "cruise/resume altitude loop gain", 1e-3, 100.0),
+    "avoidance.vertical_speed_gain": (
+        "1/s",
+        "cruise/resume vertical-speed loop gain",
+        1e-3,
+        100.0,
+    ),
+}
+READ_ONLY = {"solver.horizon", "solver.sample_time_s", "solver.rk4_substeps"}
+
+
+def _ros_default(value: Any) -> Any:
+    if isinstance(value, float) and math.isinf(value):
+        return value  # YAML .inf / -.inf
+    return value
+
+
+def vpc_parameter_specs(defaults: VpcSettings | None = None) -> list[ParamSpec]:
+    """One :class:`ParamSpec` per settings field, defaults from ``defaults``."""
+    defaults = defaults or VpcSettings()
+    specs = []
+    for section in fields(defaults):
+        part = getattr(defaults, section.name)
+        for f in fields(part):
+            name = f"{section.name}.{f.name}"
+            unit, text, lo, hi = DOCS[name]
+            specs.append(
+                ParamSpec(
+                    name,
+                    _ros_default(getattr(part, f.name)),
+                    text,
+                    unit,
+                    lo,
+                    hi,
+                    name in READ_ONLY,
+                )
+            )
+    return specs
+
+
+def settings_from_parameters(values: dict[str, Any]) -> VpcSettings:
+    """Build (and validate) settings from dotted parameter values; raises ConfigError."""
+    return VpcSettings.from_dict(nested(values))
+
+
+def validation_error(values: dict[str, Any]) -> str | None:
+    """None if ``values`` make valid settings, else the reason."""
+    try:
+        settings_from_parameters(values)
+    except ConfigError as error:
+        return str(error)
+    return None
