@@ -1,0 +1,314 @@
+"""The point detector: CMO (spatial) → HMM filter bank (temporal) → peak → track.
+
+``PointDetector.process(image, encoding, time_s, mask=None)`` returns a :class:`FrameResult`
+with zero or more ranked :class:`Detection` s (sub-pixel centroid, score, single-frame SNR,
+track id and age, coasting flag) and the processing time. Bad input is a counted rejection
+(``FrameResult.rejected`` says why), never an exception; a change of image size resets the
+temporal state and is counted.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from spherical_vpc_ros.core.detection.image import ImageInputError, to_gray_u8
+from spherical_vpc_ros.core.detection.spatial import (
+    LocalStatistics,
+    Polarity,
+    cmo,
+    line_kernels,
+    max_pool2,
+    subpixel_centroid,
+)
+from spherical_vpc_ros.core.detection.temporal import HmmFilterBank
+from spherical_vpc_ros.core.errors import ConfigError
+
+#: Velocity branches (pooled px / frame, each ± 1 by the 3×3 neighbourhood): stationary
+#: covers |v| ≤ 2 full px per frame in any direction, the two horizontal branches up to 6 px
+#: per frame sideways, where crossing traffic and yaw move a target fastest. Add (0, ±2) for
+#: fast vertical motion (each branch costs ~10 % of the frame time at 1280×720).
+DEFAULT_VELOCITIES = ((0, 0), (2, 0), (-2, 0))
+
+
+@dataclass(frozen=True)
+class DetectorSettings:
+    """Detector parameters (pixels are full-resolution unless said otherwise)."""
+
+    structuring_length: int = 5  # CMO line length; targets narrower than this respond
+    polarity: Polarity = "both"
+    presmooth: bool = True  # 3×3 binomial pre-filter matched to the optics' PSF
+    noise_window: int = 32  # local-contrast window (pooled px)
+    noise_floor: float = 1.0  # gray levels: flat sky does not divide by ~0
+    statistics_every_frames: int = 4  # refresh the local mean/std this often
+    snr_clip: float = 6.0  # single-frame evidence cap
+    forgetting: float = 0.85  # α of the HMM recursion
+    evidence_bias: float = 2.0  # β: SNR that counts as no evidence (noise drifts to 0)
+    velocities: tuple[tuple[int, int], ...] = DEFAULT_VELOCITIES  # pooled px / frame
+    detection_threshold: float = 4.5  # on the HMM score; > clip − β rejects 1-frame clutter
+    max_candidates: int = 1
+    min_separation_px: int = 16  # between ranked candidates
+    gate_px: float = 12.0  # association gate of the track
+    max_missed_frames: int = 5  # a confirmed track coasts this many frames, then drops
+    mono16_shift: int = 8
+
+    def __post_init__(self) -> None:
+        checks = [
+            (
+                self.structuring_length >= 3 and self.structuring_length % 2 == 1,
+                "structuring_length",
+                "odd ≥ 3",
+            ),
+            (self.polarity in ("both", "dark", "bright"), "polarity", "both|dark|bright"),
+            (self.noise_window >= 4, "noise_window", "≥ 4"),
+            (self.noise_floor > 0, "noise_floor", "> 0"),
+            (self.statistics_every_frames >= 1, "statistics_every_frames", "≥ 1"),
+            (self.snr_clip > 0, "snr_clip", "> 0"),
+            (0 <= self.forgetting < 1, "forgetting", "[0, 1)"),
+            (0 <= self.evidence_bias < self.snr_clip, "evidence_bias", "[0, snr_clip)"),
+            (len(self.velocities) >= 1, "velocities", "at least one branch"),
+            (self.detection_threshold > 0, "detection_threshold", "> 0"),
+            (self.max_candidates >= 1, "max_candidates", "≥ 1"),
+            (self.gate_px > 0, "gate_px", "> 0"),
+            (self.max_missed_frames >= 0, "max_missed_frames", "≥ 0"),
+            (0 <= self.mono16_shift <= 8, "mono16_shift", "0…8"),
+        ]
+        for ok, name, allowed in checks:
+            if not ok:
+                raise ConfigError(f"detector.{name} = {getattr(self, name)!r}: allowed {allowed}")
+
+    @property
+    def single_frame_rejected(self) -> bool:
+        """True when one frame of clutter can never reach the threshold."""
+        return self.detection_threshold > self.snr_clip - self.evidence_bias
+
+    def frames_to_confirm(self, snr: float) -> float:
+        """Frames a steady target of single-frame SNR ``snr`` needs to be confirmed."""
+        z = min(snr, self.snr_clip) - self.evidence_bias
+        if z <= 0:
+            return math.inf
+        limit = z / (1 - self.forgetting)
+        if limit < self.detection_threshold:
+            return math.inf
+        if self.forgetting == 0:
+            return 1.0
+        return math.ceil(
+            math.log(1 - self.detection_threshold * (1 - self.forgetting) / z)
+            / math.log(self.forgetting)
+        )
+
+
+@dataclass(frozen=True)
+class Detection:
+    """A point feature in pixel coordinates (OpenCV: centre of the top-left pixel is 0, 0)."""
+
+    u: float
+    v: float
+    score: float  # HMM score
+    snr: float  # single-frame SNR at the peak
+    track_id: int
+    track_age: int  # frames since the track was created
+    coasting: bool  # True while held through a dropout (position predicted)
+    time_s: float
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    """What one frame produced."""
+
+    time_s: float
+    detections: tuple[Detection, ...]
+    processing_time_s: float
+    rejected: str | None = None
+
+
+@dataclass
+class DetectorCounters:
+    """Counts for diagnostics."""
+
+    frames: int = 0
+    rejected: int = 0
+    size_changes: int = 0
+    tracks_started: int = 0
+    tracks_dropped: int = 0
+    reasons: dict[str, int] = field(default_factory=dict)
+
+
+@dataclass
+class _Track:
+    track_id: int
+    u: float
+    v: float
+    du: float = 0.0
+    dv: float = 0.0
+    age: int = 0
+    missed: int = 0
+    score: float = 0.0
+    snr: float = 0.0
+
+
+class PointDetector:
+    """Detects and tracks one (or a few) small targets."""
+
+    def __init__(self, settings: DetectorSettings | None = None) -> None:
+        self.settings = settings or DetectorSettings()
+        self._kernels = line_kernels(self.settings.structuring_length)
+        self._bank = HmmFilterBank(
+            self.settings.velocities, self.settings.forgetting, self.settings.evidence_bias
+        )
+        self._shape: tuple[int, int] | None = None
+        self._statistics: LocalStatistics | None = None
+        self._mask_cache: tuple[np.ndarray, np.ndarray] | None = None
+        self._track: _Track | None = None
+        self._next_id = 1
+        self.counters = DetectorCounters()
+        self.last_score_map: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the temporal evidence and the track."""
+        self._bank.reset()
+        self._track = None
+        self._statistics = None
+
+    def _reject(self, time_s: float, reason: str, start: float) -> FrameResult:
+        self.counters.rejected += 1
+        key = reason.split(":")[0][:40]
+        self.counters.reasons[key] = self.counters.reasons.get(key, 0) + 1
+        return FrameResult(time_s, (), time.perf_counter() - start, reason)
+
+    def process(
+        self, image: np.ndarray, encoding: str, time_s: float, mask: np.ndarray | None = None
+    ) -> FrameResult:
+        """Detect in one frame stamped ``time_s`` (s); ``mask`` (nonzero = sky) is optional."""
+        start = time.perf_counter()
+        self.counters.frames += 1
+        s = self.settings
+        if not math.isfinite(time_s):
+            return self._reject(time_s, "non-finite stamp", start)
+        try:
+            gray = to_gray_u8(image, encoding, mono16_shift=s.mono16_shift)
+        except ImageInputError as error:
+            return self._reject(time_s, str(error), start)
+        if mask is not None and mask.shape[:2] != gray.shape:
+            return self._reject(time_s, f"mask shape {mask.shape} ≠ image {gray.shape}", start)
+        if gray.shape[0] < 8 or gray.shape[1] < 8:
+            return self._reject(time_s, f"image too small: {gray.shape}", start)
+        if self._shape is not None and gray.shape != self._shape:
+            self.counters.size_changes += 1
+            self.reset()
+        self._shape = gray.shape
+        if s.presmooth:  # [1 2 1]/4 binomial ≈ Gaussian σ 0.85 px, matched to the PSF
+            gray = cv2.GaussianBlur(gray, (3, 3), 0)
+        response = cmo(gray, self._kernels, s.polarity)
+        pooled = max_pool2(response)
+        if mask is not None:  # at pooled resolution: a cell counts only if all of it is sky
+            cv2.bitwise_and(pooled, self._pooled_mask(mask), dst=pooled)
+        if (
+            self._statistics is None
+            or self._statistics.shape != pooled.shape
+            or self.counters.frames % s.statistics_every_frames == 0
+        ):
+            self._statistics = LocalStatistics(pooled, s.noise_window, s.noise_floor)
+        z = self._statistics.snr(pooled, s.snr_clip)
+        score = self._bank.update(z)
+        self.last_score_map = score
+        peaks = self._peaks(score)
+        measured = [self._refine(response, z, score, x, y) for x, y in peaks]
+        detections = self._update_track(measured, time_s)
+        return FrameResult(time_s, detections, time.perf_counter() - start)
+
+    # ------------------------------------------------------------------ internals
+    def _pooled_mask(self, mask: np.ndarray) -> np.ndarray:
+        """0/255 mask at pooled resolution, cached while the caller passes the same mask."""
+        cached = self._mask_cache
+        if cached is None or cached[0] is not mask:
+            sky = cv2.compare(mask, 0, cv2.CMP_NE)
+            h, w = sky.shape[0] // 2 * 2, sky.shape[1] // 2 * 2
+            pooled = np.ascontiguousarray(
+                cv2.erode(sky[:h, :w], np.ones((2, 2), np.uint8))[::2, ::2]
+            )
+            self._mask_cache = cached = (mask, pooled)
+        return cached[1]
+
+    def _peaks(self, score: np.ndarray) -> list[tuple[int, int]]:
+        s = self.settings
+        _, best, _, location = cv2.minMaxLoc(score)
+        if best < s.detection_threshold:
+            return []
+        if s.max_candidates == 1:
+            return [location]
+        radius = max(1, s.min_separation_px // 4)
+        local_max = cv2.dilate(score, np.ones((2 * radius + 1, 2 * radius + 1), np.uint8))
+        ys, xs = np.nonzero((score >= local_max) & (score >= s.detection_threshold))
+        order = np.argsort(-score[ys, xs])[: s.max_candidates]
+        return [(int(xs[i]), int(ys[i])) for i in order]
+
+    def _refine(
+        self,
+        response: np.ndarray,
+        z: np.ndarray,
+        score: np.ndarray,
+        x: int,
+        y: int,
+    ) -> tuple[float, float, float, float]:
+        """Full-resolution sub-pixel centroid around a pooled peak."""
+        # Pooled pixel (x, y) is the 2×2 dilation (anchor 1, 1) sampled at (2x, 2y): it covers
+        # full pixels 2x − 1 … 2x.
+        u, v = subpixel_centroid(response, 2 * x, 2 * y, self.settings.structuring_length // 2 + 1)
+        return u, v, float(score[y, x]), float(z[y, x])
+
+    def _update_track(
+        self,
+        measured: list[tuple[float, float, float, float]],
+        time_s: float,
+    ) -> tuple[Detection, ...]:
+        s = self.settings
+        track = self._track
+        out: list[Detection] = []
+        primary = None
+        if track is not None:
+            pu, pv = track.u + track.du, track.v + track.dv
+            gated = [m for m in measured if math.hypot(m[0] - pu, m[1] - pv) <= s.gate_px]
+            primary = min(gated, key=lambda m: math.hypot(m[0] - pu, m[1] - pv), default=None)
+            if primary is not None:
+                track.du = 0.5 * track.du + 0.5 * (primary[0] - track.u)
+                track.dv = 0.5 * track.dv + 0.5 * (primary[1] - track.v)
+                track.u, track.v, track.score, track.snr = primary
+                track.age += 1
+                track.missed = 0
+            else:
+                track.missed += 1
+                track.age += 1
+                if track.missed > s.max_missed_frames:
+                    self.counters.tracks_dropped += 1
+                    self._track = track = None
+                else:
+                    track.u, track.v = pu, pv
+        if track is None and measured:
+            primary = measured[0]
+            track = self._track = _Track(
+                self._next_id, primary[0], primary[1], score=primary[2], snr=primary[3]
+            )
+            self._next_id += 1
+            self.counters.tracks_started += 1
+        if track is not None:
+            out.append(
+                Detection(
+                    track.u,
+                    track.v,
+                    track.score,
+                    track.snr,
+                    track.track_id,
+                    track.age,
+                    track.missed > 0,
+                    time_s,
+                )
+            )
+        for m in measured:
+            if m is not primary and len(out) < s.max_candidates:
+                out.append(Detection(m[0], m[1], m[2], m[3], 0, 0, False, time_s))
+        return tuple(out)
