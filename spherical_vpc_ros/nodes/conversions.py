@@ -11,9 +11,11 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
-from geometry_msgs.msg import Vector3Stamped
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import CameraInfo, Image, Imu, JointState
 
+from spherical_vpc_ros.core.camera import CameraModel
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.frames import (
     enu_quaternion_from_euler_ned,
@@ -140,3 +142,174 @@ def yaw_rate_enu(yaw_rate_ned: float) -> float:
 def finite(*values: float) -> bool:
     """True when every value is a finite number."""
     return all(math.isfinite(v) for v in values)
+
+
+# ---------------------------------------------------------------- images and cameras
+_IMAGE_LAYOUT = {
+    "mono8": (np.uint8, 1),
+    "mono16": (np.uint16, 1),
+    "bgr8": (np.uint8, 3),
+    "rgb8": (np.uint8, 3),
+    "32FC1": (np.float32, 1),
+}
+
+
+def image_to_array(msg: Image) -> np.ndarray:
+    """sensor_msgs/Image → numpy view (rows, cols[, channels]); honours ``step`` padding.
+
+    Raises :class:`ValueError` for an unsupported encoding or inconsistent sizes.
+    """
+    if msg.encoding not in _IMAGE_LAYOUT:
+        raise ValueError(f"unsupported encoding {msg.encoding!r}")
+    dtype, channels = _IMAGE_LAYOUT[msg.encoding]
+    itemsize = np.dtype(dtype).itemsize
+    row_bytes = msg.width * channels * itemsize
+    if (
+        msg.height == 0
+        or msg.width == 0
+        or msg.step < row_bytes
+        or len(msg.data) < msg.step * msg.height
+    ):
+        raise ValueError(
+            f"image {msg.width}×{msg.height} step {msg.step} inconsistent with "
+            f"{len(msg.data)} bytes"
+        )
+    buffer = np.frombuffer(
+        bytes(msg.data) if not isinstance(msg.data, (bytes, memoryview)) else msg.data,
+        dtype=np.uint8,
+    )
+    rows = buffer[: msg.step * msg.height].reshape(msg.height, msg.step)[:, :row_bytes]
+    array = rows.view(dtype)
+    if msg.is_bigendian != (np.little_endian is False) and itemsize > 1:
+        array = array.byteswap()
+    return (
+        array.reshape(msg.height, msg.width, channels)
+        if channels > 1
+        else array.reshape(msg.height, msg.width)
+    )
+
+
+def array_to_image(array: np.ndarray, encoding: str, stamp: TimeMsg, frame_id: str) -> Image:
+    """numpy image → sensor_msgs/Image (little-endian, tightly packed)."""
+    msg = Image()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.height, msg.width = int(array.shape[0]), int(array.shape[1])
+    msg.encoding = encoding
+    msg.is_bigendian = 0
+    msg.step = (
+        int(array.strides[0])
+        if array.flags.c_contiguous
+        else int(array.shape[1] * array.itemsize * (array.shape[2] if array.ndim == 3 else 1))
+    )
+    msg.data = np.ascontiguousarray(array).tobytes()
+    return msg
+
+
+def camera_from_info(info: CameraInfo, R_body_cam: np.ndarray) -> CameraModel:
+    """sensor_msgs/CameraInfo + mount rotation → CameraModel (raises GeometryError)."""
+    model = info.distortion_model or "plumb_bob"
+    return CameraModel(
+        int(info.width),
+        int(info.height),
+        np.array(info.k, dtype=float),
+        np.array(info.d, dtype=float),
+        model,
+        R_body_cam,
+    )
+
+
+def camera_info_from_model(camera: CameraModel, stamp: TimeMsg, frame_id: str) -> CameraInfo:
+    """CameraModel → sensor_msgs/CameraInfo (rectification identity, P = [K | 0])."""
+    info = CameraInfo()
+    info.header.stamp, info.header.frame_id = stamp, frame_id
+    info.width, info.height = camera.width, camera.height
+    info.distortion_model = camera.model
+    info.d = [float(v) for v in camera.distortion]
+    info.k = [float(v) for v in camera.K.ravel()]
+    info.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    P = np.zeros((3, 4))
+    P[:, :3] = camera.K
+    info.p = [float(v) for v in P.ravel()]
+    return info
+
+
+def roll_pitch_from_imu(msg: Imu) -> tuple[float, float]:
+    """Roll and pitch (NED/FRD, rad) from a REP-103 sensor_msgs/Imu orientation."""
+    q = msg.orientation
+    roll, pitch, _ = euler_ned_from_enu_quaternion([q.x, q.y, q.z, q.w])
+    return roll, pitch
+
+
+def imu_from_attitude(roll: float, pitch: float, yaw: float, stamp: TimeMsg, frame_id: str) -> Imu:
+    """sensor_msgs/Imu carrying only an orientation (covariances of the rest: −1)."""
+    msg = Imu()
+    msg.header.stamp, msg.header.frame_id = stamp, frame_id
+    qx, qy, qz, qw = enu_quaternion_from_euler_ned(roll, pitch, yaw)
+    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = (
+        float(qx),
+        float(qy),
+        float(qz),
+        float(qw),
+    )
+    msg.angular_velocity_covariance[0] = -1.0
+    msg.linear_acceleration_covariance[0] = -1.0
+    return msg
+
+
+def pose_to_mocap(msg: PoseStamped) -> tuple[float, np.ndarray, float, float, float]:
+    """PoseStamped (ENU/FLU) → (t, position NED, yaw, roll, pitch); raises GeometryError."""
+    p, q = msg.pose.position, msg.pose.orientation
+    position = enu_to_ned([p.x, p.y, p.z])
+    if not np.all(np.isfinite(position)):
+        raise GeometryError("pose position contains NaN or inf")
+    roll, pitch, yaw = euler_ned_from_enu_quaternion([q.x, q.y, q.z, q.w])
+    return stamp_to_seconds(msg.header.stamp), position, yaw, roll, pitch
+
+
+def mocap_to_pose(
+    time_s: float, position_ned: np.ndarray, roll: float, pitch: float, yaw: float, frame_id: str
+) -> PoseStamped:
+    """A mocap-style PoseStamped in ENU from NED position and Euler angles."""
+    msg = PoseStamped()
+    msg.header.stamp, msg.header.frame_id = seconds_to_stamp(time_s), frame_id
+    x, y, z = ned_to_enu(position_ned)
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = float(x), float(y), float(z)
+    qx, qy, qz, qw = enu_quaternion_from_euler_ned(roll, pitch, yaw)
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = float(qx), float(qy), float(qz), float(qw)
+    return msg
+
+
+# ---------------------------------------------------------------- the autopilot command û
+COMMAND_NAMES = ("thrust_n", "yaw_rate_radps", "pitch_rad", "roll_rad")
+
+
+def command_to_joint_state(
+    thrust_n: float, yaw_rate_frd: float, pitch: float, roll: float, stamp: TimeMsg
+) -> JointState:
+    """û = [u_T, u_ω, u_θ, u_φ] as a stamped, self-describing sensor_msgs/JointState.
+
+    ``position`` holds the values in the order of ``name``: thrust (N, along body up),
+    yaw rate (rad/s, FRD: positive turns right), pitch (rad, nose up positive) and roll
+    (rad, right wing down positive) — the paper's aircraft convention, as an autopilot's
+    attitude-thrust interface expects.
+    """
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.header.frame_id = "base_link"
+    msg.name = list(COMMAND_NAMES)
+    msg.position = [float(thrust_n), float(yaw_rate_frd), float(pitch), float(roll)]
+    return msg
+
+
+def command_from_joint_state(msg: JointState) -> tuple[float, float, float, float]:
+    """Inverse of :func:`command_to_joint_state`; raises ValueError if malformed."""
+    values = dict(zip(msg.name, msg.position, strict=False))
+    try:
+        out = tuple(float(values[name]) for name in COMMAND_NAMES)
+    except KeyError as error:
+        raise ValueError(f"command lacks {error}") from error
+    if not finite(*out):
+        raise ValueError("command contains NaN or inf")
+    return out  # type: ignore[return-value]

@@ -5,6 +5,7 @@ Examples::
     svpc_sim run config/scenarios/fig5.yaml --out runs/fig5
     svpc_sim report --out runs/report          # the whole paper set
     svpc_sim demo --out runs/demo              # the main job
+    svpc_sim detect frames/ --labels truth.csv # the point detector on your own images
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ import argparse
 import json
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from spherical_vpc_ros.sim.report import (
     default_scenario_dir,
@@ -69,6 +72,85 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 1 if result.metrics["violated_safety"] else 0
 
 
+def cmd_detect(args: argparse.Namespace) -> int:
+    """Run the detector over one's own image files; score against labels if given."""
+    import csv
+    import math
+
+    import cv2
+
+    from spherical_vpc_ros.core.detection import DetectorSettings, PointDetector
+
+    files = sorted(
+        p
+        for pattern in args.images
+        for p in (Path(pattern).glob("*") if Path(pattern).is_dir() else [Path(pattern)])
+        if p.suffix.lower() in (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")
+    )
+    if not files:
+        print("no images found", file=sys.stderr)
+        return 2
+    labels: dict[str, tuple[float, float]] = {}
+    if args.labels:
+        with open(args.labels, encoding="utf-8") as stream:
+            for row in csv.DictReader(stream):
+                labels[Path(row["file"]).name] = (float(row["u"]), float(row["v"]))
+    mask = cv2.imread(str(args.mask), cv2.IMREAD_GRAYSCALE) if args.mask else None
+    detector = PointDetector(DetectorSettings(max_candidates=args.candidates))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    hits = misses = false_alarms = 0
+    errors: list[float] = []
+    times: list[float] = []
+    with open(args.out, "w", newline="", encoding="utf-8") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(["file", "time_s", "u", "v", "score", "snr", "track_id", "coasting"])
+        for k, path in enumerate(files):
+            image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+            encoding = (
+                "mono16"
+                if image is not None and image.dtype.name == "uint16"
+                else ("bgr8" if image is not None and image.ndim == 3 else "mono8")
+            )
+            if image is not None and image.ndim == 3 and image.shape[2] == 4:
+                image = image[:, :, :3]
+            result = detector.process(
+                image if image is not None else np.empty(0), encoding, k / args.fps, mask=mask
+            )
+            times.append(result.processing_time_s)
+            for d in result.detections:
+                writer.writerow(
+                    [
+                        path.name,
+                        f"{d.time_s:.4f}",
+                        f"{d.u:.3f}",
+                        f"{d.v:.3f}",
+                        f"{d.score:.2f}",
+                        f"{d.snr:.2f}",
+                        d.track_id,
+                        d.coasting,
+                    ]
+                )
+            truth = labels.get(path.name)
+            if truth is not None:
+                near = [math.hypot(d.u - truth[0], d.v - truth[1]) for d in result.detections]
+                good = [e for e in near if e <= 2.0]
+                hits += bool(good)
+                misses += not good
+                errors += good[:1]
+                false_alarms += sum(e > 3.0 for e in near)
+    print(
+        f"{len(files)} frames, {detector.counters.rejected} rejected, median "
+        f"{1e3 * float(np.median(times)):.2f} ms/frame; detections: {args.out}"
+    )
+    if labels:
+        rms = math.sqrt(float(np.mean(np.square(errors)))) if errors else math.nan
+        print(
+            f"labelled frames: Pd = {hits / max(1, hits + misses):.3f}, localisation RMS = "
+            f"{rms:.2f} px, false alarms per frame = {false_alarms / len(files):.4f}"
+        )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="svpc_sim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -95,6 +177,14 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--scenario", type=Path, default=None)
     demo.add_argument("--out", type=Path, default=Path("runs/demo"))
     demo.set_defaults(func=cmd_demo)
+    detect = sub.add_parser("detect", help="run the point detector over your own images")
+    detect.add_argument("images", nargs="+", help="image files or directories (sorted order)")
+    detect.add_argument("--labels", type=Path, help="CSV with columns file,u,v (truth, px)")
+    detect.add_argument("--mask", type=Path, help="sky mask image (nonzero = sky)")
+    detect.add_argument("--fps", type=float, default=30.0, help="frame rate for time stamps")
+    detect.add_argument("--candidates", type=int, default=1, help="ranked candidates per frame")
+    detect.add_argument("--out", type=Path, default=Path("runs/detections.csv"))
+    detect.set_defaults(func=cmd_detect)
     return parser
 
 
