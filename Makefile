@@ -10,7 +10,7 @@ STAMP := $(VENV)/.installed
 REQS := requirements.txt requirements-ros.txt requirements-dev.txt setup.py
 OUT ?= runs/demo
 
-.PHONY: venv demo test lint bench report clean
+.PHONY: venv demo demo-sim test lint bench report clean
 
 venv: $(STAMP)
 
@@ -23,7 +23,10 @@ $(STAMP): $(REQS)
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m spherical_vpc_ros.sim.cli demo --out $(OUT)
+	$(PY) -m spherical_vpc_ros.nodes.launcher --scenario fig5 --out $(OUT)
+
+demo-sim: $(STAMP)
+	$(PY) -m spherical_vpc_ros.sim.cli demo --out runs/demo_sim
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check spherical_vpc_ros test benchmarks

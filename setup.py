@@ -27,6 +27,13 @@ setup(
     entry_points={
         "console_scripts": [
             f"vpc_avoider = {PACKAGE}.nodes.vpc_avoider:main",
+            f"feature_detector = {PACKAGE}.nodes.feature_detector:main",
+            f"sphere_projector = {PACKAGE}.nodes.sphere_projector:main",
+            f"state_estimator = {PACKAGE}.nodes.state_estimator:main",
+            f"lateral_controller = {PACKAGE}.nodes.lateral_controller:main",
+            f"bag_recorder = {PACKAGE}.nodes.bag_recorder:main",
+            f"svpc_sim_node = {PACKAGE}.nodes.sim_node:main",
+            f"svpc_launch = {PACKAGE}.nodes.launcher:main",
             f"svpc_sim = {PACKAGE}.sim.cli:main",
         ],
     },

@@ -16,7 +16,13 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
+#: Subscriptions to camera, IMU, mocap and state streams.
 SENSOR_QOS = qos_profile_sensor_data
+#: Publishers of those streams: reliable (a reliable publisher also serves best-effort
+#: subscribers, and lets the recorder count every message), shallow.
+SENSOR_PUB_QOS = QoSProfile(
+    depth=5, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
+)
 COMMAND_QOS = QoSProfile(
     depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
 )

@@ -123,3 +123,48 @@ def nested(values: dict[str, Any]) -> dict[str, dict[str, Any]]:
         section, _, name = key.partition(".")
         out.setdefault(section, {})[name] = value
     return out
+
+
+Doc = tuple[str, str, float | None, float | None]  # unit, description, minimum, maximum
+
+
+def dataclass_specs(
+    instance: Any, docs: dict[str, Doc], *, prefix: str = "", skip: tuple[str, ...] = ()
+) -> list[ParamSpec]:
+    """One :class:`ParamSpec` per field of a settings dataclass, documented by ``docs``."""
+    from dataclasses import fields
+
+    specs = []
+    for f in fields(instance):
+        if f.name in skip:
+            continue
+        unit, text, lo, hi = docs[f.name]
+        specs.append(ParamSpec(f"{prefix}{f.name}", getattr(instance, f.name), text, unit, lo, hi))
+    return specs
+
+
+def dataclass_from_values(cls: type, values: dict[str, Any], *, prefix: str = "") -> Any:
+    """Build a settings dataclass from parameter values (validation is the class's own)."""
+    from dataclasses import fields
+
+    kwargs = {}
+    for f in fields(cls):
+        key = f"{prefix}{f.name}"
+        if key in values:
+            value = values[key]
+            kwargs[f.name] = tuple(value) if isinstance(value, list) else value
+    return cls(**kwargs)
+
+
+def validator_for(cls: type, *, prefix: str = "") -> Callable[[dict[str, Any]], str | None]:
+    """A ``validate`` for :func:`install_validator` that builds ``cls`` and reports why not."""
+    from spherical_vpc_ros.core.errors import ConfigError
+
+    def validate(values: dict[str, Any]) -> str | None:
+        try:
+            dataclass_from_values(cls, values, prefix=prefix)
+        except (ConfigError, TypeError, ValueError) as error:
+            return str(error)
+        return None
+
+    return validate

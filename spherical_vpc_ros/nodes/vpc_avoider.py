@@ -9,7 +9,10 @@ Publishes (each control period Ts, on the node's clock — sim time when ``use_s
     FLU ``base_stabilized``) and yaw-rate command (rad/s about ENU z, up).
     ``vpc/thrust`` (geometry_msgs/WrenchStamped): thrust command u_T (N) as force.z, FLU.
     ``vpc/cost`` (std_msgs/Float64): J_OPT (NaN outside AVOID).
+    ``vpc/solve_time_ms`` (std_msgs/Float64): VPC solve time of the step (ms), when solved.
     ``vpc/mode`` (std_msgs/String, latched): cruise | avoid | hold | resume.
+    ``vpc/input_stamp`` (std_msgs/Header): stamp of the image whose feature the command used
+    (for end-to-end latency).
     ``vpc/predicted_path`` (nav_msgs/Path): predicted headings over the horizon (poses at
     the current position, orientation = predicted yaw; the VPC predicts no positions).
     ``/diagnostics`` (diagnostic_msgs/DiagnosticArray), 1 Hz.
@@ -28,7 +31,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
-from std_msgs.msg import Float64, String
+from std_msgs.msg import Float64, Header, String
 
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.frames import enu_quaternion_from_euler_ned
@@ -59,7 +62,18 @@ NODE_SPECS = [
     ),
     ParamSpec("frame_id", "base_stabilized", "frame of the published setpoints"),
     ParamSpec("world_frame_id", "odom", "frame of the predicted path"),
+    ParamSpec(
+        "control_trigger",
+        "timer",
+        "'timer' (every Ts) or 'feature' (also on each feature, for the lowest latency)",
+    ),
 ]
+
+
+def _check_node_values(values: dict[str, Any]) -> str | None:
+    if values.get("control_trigger") not in ("timer", "feature"):
+        return f"control_trigger = {values.get('control_trigger')!r}: allowed 'timer' or 'feature'"
+    return None
 
 
 class VpcAvoiderNode(Node):
@@ -70,13 +84,13 @@ class VpcAvoiderNode(Node):
         self._vpc_specs = vpc_parameter_specs()
         values = declare_parameters(self, self._vpc_specs)
         self._node_values = declare_parameters(self, NODE_SPECS)
-        reason = validation_error(values)
+        reason = validation_error(values) or _check_node_values(self._node_values)
         if reason is not None:
             raise ValueError(f"invalid parameters: {reason}")
         self.settings = settings_from_parameters(values)
         self.avoider = VpcAvoider(self.settings)  # builds/loads the compiled solver once
         install_validator(self, self._vpc_specs, validation_error, self._apply)
-        install_validator(self, NODE_SPECS, lambda _v: None, self._node_values.update)
+        install_validator(self, NODE_SPECS, _check_node_values, self._node_values.update)
         self._state: AircraftState | None = None
         self._feature: FeatureMeasurement | None = None
         self.counters = {
@@ -94,8 +108,11 @@ class VpcAvoiderNode(Node):
         self._cost = self.create_publisher(Float64, "vpc/cost", COMMAND_QOS)
         self._mode = self.create_publisher(String, "vpc/mode", LATCHED_QOS)
         self._path = self.create_publisher(Path, "vpc/predicted_path", COMMAND_QOS)
+        self._input_stamp = self.create_publisher(Header, "vpc/input_stamp", COMMAND_QOS)
+        self._solve_time = self.create_publisher(Float64, "vpc/solve_time_ms", COMMAND_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
         self._last_mode = ""
+        self._last_step = -float("inf")
         self.create_timer(self.settings.solver.sample_time_s, self._on_timer)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
@@ -120,6 +137,8 @@ class VpcAvoiderNode(Node):
             return
         self.counters["features"] += 1
         self._feature = feature
+        if self._node_values["control_trigger"] == "feature":
+            self._control_step()
 
     def _on_state(self, msg: Odometry) -> None:
         try:
@@ -134,7 +153,16 @@ class VpcAvoiderNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_timer(self) -> None:
+        if (
+            self._node_values["control_trigger"] == "feature"
+            and self._now() - self._last_step < 0.99 * self.settings.solver.sample_time_s
+        ):
+            return  # a feature has just triggered a step
+        self._control_step()
+
+    def _control_step(self) -> None:
         now = self._now()
+        self._last_step = now
         self.counters["steps"] += 1
         state = self._state
         timeout = float(self._node_values["state_timeout_s"])
@@ -151,7 +179,13 @@ class VpcAvoiderNode(Node):
         self._publish_mode("hold_no_state")
 
     def _publish_command(
-        self, now: float, thrust: float, yaw_rate_frd: float, forward: float, lateral_frd: float
+        self,
+        now: float,
+        thrust: float,
+        yaw_rate_frd: float,
+        forward: float,
+        lateral_frd: float,
+        v_down: float = 0.0,
     ) -> None:
         stamp = seconds_to_stamp(now)
         frame = str(self._node_values["frame_id"])
@@ -159,6 +193,7 @@ class VpcAvoiderNode(Node):
         setpoint.header.stamp, setpoint.header.frame_id = stamp, frame
         setpoint.twist.linear.x = forward
         setpoint.twist.linear.y = -lateral_frd
+        setpoint.twist.linear.z = -v_down
         setpoint.twist.angular.z = -yaw_rate_frd
         self._setpoint.publish(setpoint)
         wrench = WrenchStamped()
@@ -178,8 +213,14 @@ class VpcAvoiderNode(Node):
             out.yaw_rate_cmd,
             out.forward_speed_ref,
             out.lateral_speed_ref,
+            out.v_down_ref,
         )
+        if self._feature is not None:
+            used = Header(stamp=seconds_to_stamp(self._feature.time_s), frame_id="feature")
+            self._input_stamp.publish(used)
         self._cost.publish(Float64(data=float(out.cost)))
+        if out.solve is not None:
+            self._solve_time.publish(Float64(data=out.solve.solve_time_s * 1e3))
         self._publish_mode(out.mode.value)
         for event in out.events:
             self.get_logger().info(f"t = {out.time_s:.2f} s: {event}")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -23,9 +23,10 @@ from spherical_vpc_ros.core.lqri import LateralController, tilt_compensated_thru
 from spherical_vpc_ros.core.state import AircraftState
 from spherical_vpc_ros.core.vpc.avoider import Mode, VpcAvoider
 from spherical_vpc_ros.core.vpc.solver import VpcSolver
-from spherical_vpc_ros.sim.plant import PlantCommand, PlantParameters, PlantState, QuadrotorPlant
+from spherical_vpc_ros.sim.plant import PlantCommand, PlantState
 from spherical_vpc_ros.sim.scenario import Scenario
-from spherical_vpc_ros.sim.sensors import DelayLine, FeatureSensor, MocapSensor, body_bearing
+from spherical_vpc_ros.sim.sensors import body_bearing
+from spherical_vpc_ros.sim.world import World
 
 #: Columns of the recorded time series (units in the README).
 COLUMNS = (
@@ -90,25 +91,14 @@ def _ratio(period: float, tick: float, name: str) -> int:
 def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> SimulationResult:
     """Simulate one encounter and compute its metrics."""
     wall_start = time.perf_counter()
-    rng = np.random.default_rng(scenario.seed)
     settings = scenario.vpc
     Ts = settings.solver.sample_time_s
     tick = 1.0 / scenario.mocap.rate_hz
     control_every = _ratio(Ts, tick, "controller")
     camera_every = _ratio(1.0 / scenario.sensor.rate_hz, tick, "camera")
 
-    a = scenario.aircraft
-    c, s = math.cos(a.yaw), math.sin(a.yaw)
-    truth = PlantState(
-        position=np.array(a.position_ned, dtype=float),
-        velocity=np.array([c * a.forward_speed_mps, s * a.forward_speed_mps, 0.0]),
-        yaw=a.yaw,
-    )
+    world = World(scenario)
     m = settings.model
-    plant = QuadrotorPlant(
-        PlantParameters(mass_kg=m.mass_kg, gravity_mps2=m.gravity_mps2, yaw_damping=m.yaw_damping),
-        truth,
-    )
     estimator = MocapEstimator(
         EstimatorSettings(
             position_noise_m=max(scenario.mocap.position_noise_m, 1e-4),
@@ -118,23 +108,15 @@ def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> Simu
             gravity_mps2=m.gravity_mps2,
         )
     )
-    mocap = MocapSensor(scenario.mocap, rng)
-    camera = FeatureSensor(scenario.sensor, rng)
-    delay = DelayLine(scenario.sensor.delay_s)
     avoider = VpcAvoider(settings, solver)
     lateral = LateralController(mass_kg=m.mass_kg, gravity_mps2=m.gravity_mps2)
-    wind_mean = np.array(scenario.wind.velocity_ned, dtype=float)
-
-    object_start = np.array(scenario.object.position_ned, dtype=float)
-    object_velocity = np.array(scenario.object.velocity_ned, dtype=float)
-    command = PlantCommand(m.hover_thrust_n, 0.0, 0.0, 0.0)
+    command = world.hover
     rows: list[list[float]] = []
     n_ticks = round(scenario.duration_s / tick)
     resume_at: float | None = None
     for i in range(n_ticks + 1):
-        t = i * tick
-        object_ned = object_start + object_velocity * t
-        sample = mocap.sample(t, truth)
+        t = world.time_s
+        sample = world.sample_mocap()
         estimator.add_mocap(
             t,
             sample.position_ned,
@@ -145,18 +127,17 @@ def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> Simu
             thrust_n=command.thrust_n,
         )
         if i % camera_every == 0:
-            delay.push(camera.capture(t, truth, object_ned, sample.roll, sample.pitch))
+            world.capture_feature(sample.roll, sample.pitch)
         if i % control_every == 0:
-            feature = delay.pop_ready(t)
-            est = estimator.state()
-            est = AircraftState(**{**est.__dict__, "time_s": t})
+            feature = world.ready_feature()
+            est = replace(estimator.state(), time_s=t)
             out = avoider.step(est, feature)
             pitch_cmd, roll_cmd = lateral.step(
                 est.v_forward, est.v_lateral, out.forward_speed_ref, out.lateral_speed_ref
             )
             thrust = tilt_compensated_thrust(out.thrust_n, est.roll, est.pitch)
             command = PlantCommand(thrust, out.yaw_rate_cmd, pitch_cmd, roll_cmd)
-            rows.append(_row(t, truth, est, object_ned, feature, out, command))
+            rows.append(_row(t, world.truth, est, world.object_position(), feature, out, command))
             if out.mode is Mode.RESUME and resume_at is None:
                 resume_at = t
             if (
@@ -166,18 +147,13 @@ def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> Simu
             ):
                 break
         if i < n_ticks:
-            wind = (
-                wind_mean + rng.normal(0.0, scenario.wind.gust_std_mps, 3)
-                if scenario.wind.gust_std_mps > 0
-                else wind_mean
-            )
-            plant.advance(command, tick, wind, scenario.wind.drag_per_s)
+            world.advance(command, tick)
     wall = time.perf_counter() - wall_start
     series = {name: np.array([r[j] for r in rows]) for j, name in enumerate(COLUMNS)}
     events = list(avoider.counters.events)
     metrics = compute_metrics(scenario, series, events, avoider, wall)
-    metrics["camera_misses"] = camera.misses
-    metrics["camera_out_of_view"] = camera.out_of_view
+    metrics["camera_misses"] = world.camera.misses
+    metrics["camera_out_of_view"] = world.camera.out_of_view
     return SimulationResult(scenario, series, metrics, events)
 
 

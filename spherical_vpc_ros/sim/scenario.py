@@ -36,6 +36,9 @@ class ObjectSpec:
     position_ned: tuple[float, float, float] = (0.0, 0.0, -0.5)
     velocity_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
     safety_radius_m: float = 0.5
+    size_m: float = 0.01  # rendered diameter: the paper's 1:100 scale of a 1 m object
+    contrast: float = -40.0  # gray levels at full coverage (negative: darker than the sky)
+    visibility_m: float = 1e3  # contrast attenuation length
 
 
 @dataclass(frozen=True)

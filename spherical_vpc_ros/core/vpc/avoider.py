@@ -71,6 +71,8 @@ class AvoiderOutput:
     solve: SolveResult | None
     feature_predicted: bool
     events: tuple[str, ...] = ()
+    v_down_ref: float = 0.0  # vertical speed the command aims at (m/s, down): for
+    # velocity-setpoint autopilots (predicted v_z in AVOID, altitude hold otherwise)
 
 
 @dataclass
@@ -231,6 +233,7 @@ class VpcAvoider:
             and result.cost <= a.stop_threshold
         ):
             return self._stop(state, events, "stopped", result)
+        v_down_next = float(result.states[1, 1]) if len(result.states) > 1 else state.v_down
         return AvoiderOutput(
             state.time_s,
             self.mode,
@@ -243,6 +246,7 @@ class VpcAvoider:
             result,
             predicted,
             tuple(events),
+            v_down_next,
         )
 
     def _stop(
@@ -310,6 +314,7 @@ class VpcAvoider:
             None,
             False,
             tuple(events),
+            float(v_down_ref),
         )
 
     def _safe_repeat(self, state: AircraftState, event: str) -> AvoiderOutput:

@@ -1,0 +1,40 @@
+# Parameters of the feature_detector node (ROS 2 form). Units SI, angles in radians.
+# ros2 run spherical_vpc_ros <executable> --ros-args --params-file feature_detector.yaml
+# Generated from the node's schema: python -m spherical_vpc_ros.nodes.schemas
+feature_detector:
+  ros__parameters:
+    # sky mask image (nonzero = sky); empty: whole image
+    mask_file: ""
+    # publish the HMM score map as mono8
+    publish_debug_image: false
+    detector:
+      # CMO line length (odd); targets narrower respond [px] (range 3 … 31)
+      structuring_length: 5
+      # 'both', 'dark' (dark on bright) or 'bright'
+      polarity: "both"
+      # 3×3 binomial pre-filter matched to the PSF
+      presmooth: true
+      # local-contrast window (pooled px) [px] (range 4 … 512)
+      noise_window: 32
+      # smallest local std [gray levels] (range 0.01 … 100)
+      noise_floor: 1.0
+      # refresh local statistics this often [frames] (range 1 … 1000)
+      statistics_every_frames: 4
+      # single-frame SNR cap (range 0.1 … 100)
+      snr_clip: 6.0
+      # α of the HMM recursion (range 0 … 0.999)
+      forgetting: 0.85
+      # β: SNR that counts as no evidence (range 0 … 100)
+      evidence_bias: 2.0
+      # HMM score to confirm (> snr_clip − β rejects 1-frame clutter) (range 0.01 … 1000)
+      detection_threshold: 4.5
+      # ranked candidates per frame (range 1 … 20)
+      max_candidates: 1
+      # between ranked candidates [px] (range 1 … 1000)
+      min_separation_px: 16
+      # track association gate [px] (range 0.5 … 1000)
+      gate_px: 12.0
+      # a track coasts this many frames, then drops [frames] (range 0 … 1000)
+      max_missed_frames: 5
+      # mono16 → 8 bit right shift [bits] (range 0 … 8)
+      mono16_shift: 8

@@ -1,0 +1,39 @@
+# The avoidance graph: one process per node. Read by both `svpc_launch` (this machine has no
+# `ros2 launch`) and launch/avoidance_demo.launch.py (real installs), so the two cannot
+# drift apart. `{feature_topic}` is filled from the scenario's sensor.mode:
+# virtual → /sim/virtual_feature (the paper's virtual point), camera → /camera/feature.
+nodes:
+  - name: sim
+    executable: svpc_sim_node
+    module: spherical_vpc_ros.nodes.sim_node
+    params: [sim.yaml]
+    use_sim_time: false          # it publishes /clock
+  - name: state_estimator
+    executable: state_estimator
+    module: spherical_vpc_ros.nodes.state_estimator
+    params: [state_estimator.yaml]
+  - name: feature_detector
+    executable: feature_detector
+    module: spherical_vpc_ros.nodes.feature_detector
+    params: [feature_detector.yaml]
+    remap: {image: /camera/image, detection: /camera/detection}
+  - name: sphere_projector
+    executable: sphere_projector
+    module: spherical_vpc_ros.nodes.sphere_projector
+    params: [sphere_projector.yaml]
+    remap: {detection: /camera/detection, camera_info: /camera/camera_info,
+            feature: /camera/feature}
+  - name: vpc_avoider
+    executable: vpc_avoider
+    module: spherical_vpc_ros.nodes.vpc_avoider
+    params: [vpc_avoider.yaml, "{scenario_vpc_params}"]
+    remap: {feature: "{feature_topic}"}
+  - name: lateral_controller
+    executable: lateral_controller
+    module: spherical_vpc_ros.nodes.lateral_controller
+    params: [lateral_controller.yaml]
+record:
+  name: bag_recorder
+  executable: bag_recorder
+  module: spherical_vpc_ros.nodes.bag_recorder
+  params: [bag_recorder.yaml]

@@ -1,0 +1,22 @@
+# Parameters of the lateral_controller node (ROS 2 form). Units SI, angles in radians.
+# ros2 run spherical_vpc_ros <executable> --ros-args --params-file lateral_controller.yaml
+# Generated from the node's schema: python -m spherical_vpc_ros.nodes.schemas
+lateral_controller:
+  ros__parameters:
+    # gravity [m/s^2] (range 1 … 20)
+    gravity_mps2: 9.81
+    # older state/thrust triggers the level hold [s] (range 0.01 … 10)
+    input_timeout_s: 0.2
+    # mass (hover thrust = m g) [kg] (range 0.01 … 100)
+    mass_kg: 0.71
+    lqri:
+      # LQR weight on (v − v_ref)^2 [(s/m)^2] (range 1e-09 … 1e+06)
+      q_velocity: 4.0
+      # LQR weight on the integral state [1/m^2] (range 1e-12 … 1e+06)
+      q_integral: 2.0
+      # LQR weight on the tilt command [1/rad^2] (range 1e-09 … 1e+06)
+      r_command: 20.0
+      # pitch/roll command limit (anti-windup engages there) [rad] (range 0.01 … 1)
+      max_tilt_rad: 0.261799388
+      # controller sample time (the VPC's Ts) [s] (range 0.001 … 1)
+      sample_time_s: 0.04

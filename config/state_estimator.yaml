@@ -1,0 +1,32 @@
+# Parameters of the state_estimator node (ROS 2 form). Units SI, angles in radians.
+# ros2 run spherical_vpc_ros <executable> --ros-args --params-file state_estimator.yaml
+# Generated from the node's schema: python -m spherical_vpc_ros.nodes.schemas
+state_estimator:
+  ros__parameters:
+    # frame of the published twist
+    child_frame_id: "base_stabilized"
+    # world frame of the published pose
+    frame_id: "odom"
+    # 'mocap' (PoseStamped) or 'odometry' (nav_msgs/Odometry)
+    source: "mocap"
+    # fuse û's yaw rate and thrust into the model
+    use_command_inputs: true
+    ekf:
+      # mocap position noise σ [m] (range 1e-06 … 10)
+      position_noise_m: 0.002
+      # mocap yaw noise σ [rad] (range 1e-06 … 1)
+      yaw_noise_rad: 0.005
+      # horizontal acceleration spectral density [(m/s^2)^2 s] (range 1e-09 … 1000)
+      accel_noise: 0.1
+      # yaw acceleration spectral density [(rad/s^2)^2 s] (range 1e-09 … 1000)
+      yaw_accel_noise: 0.3
+      # vertical acceleration spectral density [(m/s^2)^2 s] (range 1e-09 … 1000)
+      vertical_accel_noise: 0.1
+      # λ of eq. (10) when the yaw-rate command is fused [1/s] (range 0.01 … 100)
+      yaw_damping: 5.9
+      # mass for the thrust input (eq. 9) [kg] (range 0.01 … 100)
+      mass_kg: 0.71
+      # gravity [m/s^2] (range 1 … 20)
+      gravity_mps2: 9.81
+      # longer gaps re-initialise the filter [s] (range 0.001 … 60)
+      max_gap_s: 0.5

@@ -1,0 +1,1 @@
+"""MCAP / rosbag2 reading and writing with rosbags (no rclpy)."""

@@ -1,0 +1,171 @@
+"""``feature_detector``: sensor_msgs/Image → the object's pixel feature (CMO + HMM TBD).
+
+Subscribes ``image`` (sensor_msgs/Image, sensor QoS; mono8, mono16, bgr8, rgb8, 32FC1).
+Publishes ``detection`` (geometry_msgs/PointStamped, reliable): x = u, y = v (px, OpenCV
+convention, centre of the top-left pixel = 0, 0), z = HMM score; header = the image's stamp
+and optical frame. Only confirmed tracks are published (coasting ones too, flagged in
+diagnostics). ``detection/debug_image`` (mono8 score map) if ``publish_debug_image``.
+``/diagnostics``: frames, rejections by reason, processing time, track id/age.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+import cv2
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PointStamped
+from rclpy.node import Node
+from sensor_msgs.msg import Image
+
+from spherical_vpc_ros.core.detection import DetectorSettings, PointDetector
+from spherical_vpc_ros.nodes.common import (
+    COMMAND_QOS,
+    SENSOR_PUB_QOS,
+    SENSOR_QOS,
+    diagnostic_array,
+    spin_node,
+)
+from spherical_vpc_ros.nodes.conversions import array_to_image, image_to_array
+from spherical_vpc_ros.nodes.params import (
+    ParamSpec,
+    dataclass_from_values,
+    dataclass_specs,
+    declare_parameters,
+    install_validator,
+    validator_for,
+)
+
+DOCS = {
+    "structuring_length": ("px", "CMO line length (odd); targets narrower respond", 3, 31),
+    "polarity": ("", "'both', 'dark' (dark on bright) or 'bright'", None, None),
+    "presmooth": ("", "3×3 binomial pre-filter matched to the PSF", None, None),
+    "noise_window": ("px", "local-contrast window (pooled px)", 4, 512),
+    "noise_floor": ("gray levels", "smallest local std", 0.01, 100.0),
+    "statistics_every_frames": ("frames", "refresh local statistics this often", 1, 1000),
+    "snr_clip": ("", "single-frame SNR cap", 0.1, 100.0),
+    "forgetting": ("", "α of the HMM recursion", 0.0, 0.999),
+    "evidence_bias": ("", "β: SNR that counts as no evidence", 0.0, 100.0),
+    "detection_threshold": (
+        "",
+        "HMM score to confirm (> snr_clip − β rejects 1-frame clutter)",
+        0.01,
+        1000.0,
+    ),
+    "max_candidates": ("", "ranked candidates per frame", 1, 20),
+    "min_separation_px": ("px", "between ranked candidates", 1, 1000),
+    "gate_px": ("px", "track association gate", 0.5, 1000.0),
+    "max_missed_frames": ("frames", "a track coasts this many frames, then drops", 0, 1000),
+    "mono16_shift": ("bits", "mono16 → 8 bit right shift", 0, 8),
+}
+NODE_SPECS = [
+    ParamSpec("publish_debug_image", False, "publish the HMM score map as mono8"),
+    ParamSpec("mask_file", "", "sky mask image (nonzero = sky); empty: whole image"),
+]
+
+
+def detector_specs() -> list[ParamSpec]:
+    """Parameter schema of the detector settings."""
+    return dataclass_specs(DetectorSettings(), DOCS, prefix="detector.", skip=("velocities",))
+
+
+class FeatureDetectorNode(Node):
+    """Thin adapter around :class:`PointDetector`."""
+
+    def __init__(self) -> None:
+        super().__init__("feature_detector")
+        self._specs = detector_specs()
+        values = declare_parameters(self, self._specs)
+        self._options: dict[str, Any] = declare_parameters(self, NODE_SPECS)
+        validate = validator_for(DetectorSettings, prefix="detector.")
+        reason = validate(values)
+        if reason is not None:
+            raise ValueError(f"invalid parameters: {reason}")
+        self.detector = PointDetector(
+            dataclass_from_values(DetectorSettings, values, prefix="detector.")
+        )
+        install_validator(self, self._specs, validate, self._apply)
+        install_validator(self, NODE_SPECS, lambda _v: None, self._options.update)
+        self._mask = self._load_mask(str(self._options["mask_file"]))
+        self._detection = self.create_publisher(PointStamped, "detection", COMMAND_QOS)
+        self._debug = self.create_publisher(Image, "detection/debug_image", SENSOR_PUB_QOS)
+        self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
+        self.create_subscription(Image, "image", self._on_image, SENSOR_QOS)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self._last_ms = float("nan")
+        self._published = 0
+        self._last_track = (0, 0)
+
+    def _load_mask(self, path: str) -> np.ndarray | None:
+        if not path:
+            return None
+        mask = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
+        if mask is None:
+            raise ValueError(f"mask_file {path!r} cannot be read")
+        return mask
+
+    def _apply(self, values: dict[str, Any]) -> None:
+        self.detector = PointDetector(
+            dataclass_from_values(DetectorSettings, values, prefix="detector.")
+        )
+
+    def _on_image(self, msg: Image) -> None:
+        stamp = msg.header.stamp
+        t = stamp.sec + 1e-9 * stamp.nanosec
+        try:
+            array = image_to_array(msg)
+        except ValueError as error:
+            self.detector.counters.rejected += 1
+            self.get_logger().warning(f"image rejected: {error}", throttle_duration_sec=1.0)
+            return
+        mask = (
+            self._mask if self._mask is not None and self._mask.shape == array.shape[:2] else None
+        )
+        result = self.detector.process(array, msg.encoding, t, mask=mask)
+        self._last_ms = result.processing_time_s * 1e3
+        if result.rejected:
+            self.get_logger().warning(
+                f"image rejected: {result.rejected}", throttle_duration_sec=1.0
+            )
+            return
+        if result.detections:
+            d = result.detections[0]
+            out = PointStamped()
+            out.header = msg.header
+            out.point.x, out.point.y, out.point.z = d.u, d.v, d.score
+            self._detection.publish(out)
+            self._published += 1
+            self._last_track = (d.track_id, d.track_age)
+        if self._options["publish_debug_image"] and self.detector.last_score_map is not None:
+            score = self.detector.last_score_map
+            scaled = np.clip(score * (255.0 / max(1e-6, float(score.max()))), 0, 255)
+            self._debug.publish(
+                array_to_image(scaled.astype(np.uint8), "mono8", stamp, msg.header.frame_id)
+            )
+
+    def _publish_diagnostics(self) -> None:
+        c = self.detector.counters
+        values = {
+            "frames": c.frames,
+            "rejected": c.rejected,
+            "published": self._published,
+            "size_changes": c.size_changes,
+            "tracks_started": c.tracks_started,
+            "last_processing_ms": f"{self._last_ms:.2f}",
+            "track_id": self._last_track[0],
+            "track_age": self._last_track[1],
+            **{f"rejected: {k}": v for k, v in c.reasons.items()},
+        }
+        level = DiagnosticStatus.OK if c.rejected == 0 else DiagnosticStatus.WARN
+        self._diagnostics.publish(diagnostic_array(self, "detector", level, "running", values))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point (``ros2 run spherical_vpc_ros feature_detector``)."""
+    sys.exit(spin_node(FeatureDetectorNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,122 @@
+"""The node graph description (``config/graph.yaml``) turned into process command lines.
+
+Shared by the project launcher (:mod:`.launcher`) and the ROS 2 launch file, so both start
+the same nodes with the same parameter files, remaps and sim-time setting.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from spherical_vpc_ros.core.vpc.settings import VpcSettings
+from spherical_vpc_ros.sim.report import default_scenario_dir
+from spherical_vpc_ros.sim.scenario import Scenario
+
+FEATURE_TOPICS = {"virtual": "/sim/virtual_feature", "camera": "/camera/feature"}
+
+
+def config_dir() -> Path:
+    """The package's ``config`` directory (source tree or installed share)."""
+    return default_scenario_dir().parent
+
+
+@dataclass(frozen=True)
+class NodeLaunch:
+    """One node process."""
+
+    name: str
+    executable: str
+    module: str
+    params: tuple[Path, ...]
+    remap: dict[str, str] = field(default_factory=dict)
+    use_sim_time: bool = True
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+    def ros_args(self) -> list[str]:
+        """The ``--ros-args`` part, as ``ros2 run`` would pass it."""
+        args = ["--ros-args", "-r", f"__node:={self.name}"]
+        for path in self.params:
+            args += ["--params-file", str(path)]
+        args += ["-p", f"use_sim_time:={'true' if self.use_sim_time else 'false'}"]
+        for key, value in self.overrides.items():
+            args += ["-p", f"{key}:={value}"]
+        for source, target in self.remap.items():
+            args += ["-r", f"{source}:={target}"]
+        return args
+
+    def command(self) -> list[str]:
+        """Command line running the node module with this interpreter."""
+        return [sys.executable, "-m", self.module, *self.ros_args()]
+
+
+def scenario_vpc_parameters(settings: VpcSettings, path: Path) -> Path:
+    """Write the scenario's VPC settings as a vpc_avoider parameter file (overrides)."""
+    values: dict[str, Any] = {}
+    for section in fields(settings):
+        part = getattr(settings, section.name)
+        values[section.name] = {
+            f.name: (
+                list(getattr(part, f.name))
+                if isinstance(getattr(part, f.name), tuple)
+                else getattr(part, f.name)
+            )
+            for f in fields(part)
+        }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump({"vpc_avoider": {"ros__parameters": values}}))
+    return path
+
+
+def graph_nodes(
+    scenario: Scenario,
+    scenario_path: Path,
+    work_dir: Path,
+    *,
+    bag_dir: Path | None,
+    real_time_factor: float = 1.0,
+    graph_file: Path | None = None,
+) -> list[NodeLaunch]:
+    """The processes to start for ``scenario`` (the recorder last, if ``bag_dir``)."""
+    config = config_dir()
+    description = yaml.safe_load((graph_file or config / "graph.yaml").read_text())
+    vpc_file = scenario_vpc_parameters(
+        scenario.vpc, work_dir / "params" / "vpc_avoider.scenario.yaml"
+    )
+    substitutions = {
+        "{feature_topic}": FEATURE_TOPICS[scenario.sensor.mode],
+        "{scenario_vpc_params}": str(vpc_file),
+    }
+
+    def fill(text: str) -> str:
+        for key, value in substitutions.items():
+            text = text.replace(key, value)
+        return text
+
+    entries = list(description["nodes"])
+    if bag_dir is not None:
+        entries.append(description["record"])
+    out = []
+    for entry in entries:
+        params = tuple(Path(fill(p)) if fill(p) != p else config / p for p in entry["params"])
+        overrides: dict[str, Any] = {}
+        if entry["name"] == "sim":
+            overrides = {"scenario": str(scenario_path), "real_time_factor": real_time_factor}
+        if entry["name"] == "bag_recorder":
+            overrides = {"output": str(bag_dir)}
+        out.append(
+            NodeLaunch(
+                entry["name"],
+                entry["executable"],
+                entry["module"],
+                params,
+                {k: fill(v) for k, v in (entry.get("remap") or {}).items()},
+                bool(entry.get("use_sim_time", True)),
+                overrides,
+            )
+        )
+    return out

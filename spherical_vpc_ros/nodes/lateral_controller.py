@@ -1,0 +1,146 @@
+"""``lateral_controller``: state + VPC setpoint → the autopilot command û (LQRI, eqs. 12–13).
+
+Subscribes ``state`` (nav_msgs/Odometry), ``vpc/setpoint`` (geometry_msgs/TwistStamped:
+forward/lateral speed references, yaw-rate command) and ``vpc/thrust``
+(geometry_msgs/WrenchStamped, force.z = u_T). On each setpoint it runs the two LQRIs and
+publishes ``autopilot/command`` (sensor_msgs/JointState, names ``thrust_n``,
+``yaw_rate_radps``, ``pitch_rad``, ``roll_rad`` in ``position``; FRD aircraft convention,
+thrust tilt-compensated by 1/(cos φ cos θ)). A state or thrust older than
+``input_timeout_s`` gives level attitude, zero yaw rate and hover thrust (counted).
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from spherical_vpc_ros.core.errors import GeometryError
+from spherical_vpc_ros.core.lqri import LateralController, LqriSettings, tilt_compensated_thrust
+from spherical_vpc_ros.core.state import AircraftState
+from spherical_vpc_ros.nodes.common import COMMAND_QOS, SENSOR_QOS, diagnostic_array, spin_node
+from spherical_vpc_ros.nodes.conversions import (
+    command_to_joint_state,
+    finite,
+    stamp_to_seconds,
+    state_from_odometry,
+)
+from spherical_vpc_ros.nodes.params import (
+    ParamSpec,
+    dataclass_from_values,
+    dataclass_specs,
+    declare_parameters,
+    install_validator,
+    validator_for,
+)
+
+DOCS = {
+    "q_velocity": ("(s/m)^2", "LQR weight on (v − v_ref)^2", 1e-9, 1e6),
+    "q_integral": ("1/m^2", "LQR weight on the integral state", 1e-12, 1e6),
+    "r_command": ("1/rad^2", "LQR weight on the tilt command", 1e-9, 1e6),
+    "max_tilt_rad": ("rad", "pitch/roll command limit (anti-windup engages there)", 0.01, 1.0),
+    "sample_time_s": ("s", "controller sample time (the VPC's Ts)", 1e-3, 1.0),
+}
+NODE_SPECS = [
+    ParamSpec("mass_kg", 0.71, "mass (hover thrust = m g)", "kg", 0.01, 100.0),
+    ParamSpec("gravity_mps2", 9.81, "gravity", "m/s^2", 1.0, 20.0),
+    ParamSpec(
+        "input_timeout_s", 0.2, "older state/thrust triggers the level hold", "s", 0.01, 10.0
+    ),
+]
+
+
+def lqri_specs() -> list[ParamSpec]:
+    """Parameter schema of the LQRI settings."""
+    return dataclass_specs(LqriSettings(), DOCS, prefix="lqri.")
+
+
+class LateralControllerNode(Node):
+    """Thin adapter around :class:`LateralController`."""
+
+    def __init__(self) -> None:
+        super().__init__("lateral_controller")
+        self._specs = lqri_specs()
+        values = declare_parameters(self, self._specs)
+        self._options: dict[str, Any] = declare_parameters(self, NODE_SPECS)
+        validate = validator_for(LqriSettings, prefix="lqri.")
+        reason = validate(values)
+        if reason is not None:
+            raise ValueError(f"invalid parameters: {reason}")
+        self._build(values)
+        install_validator(self, self._specs, validate, self._build)
+        install_validator(self, NODE_SPECS, lambda _v: None, self._options.update)
+        self._state: AircraftState | None = None
+        self._thrust: tuple[float, float] | None = None  # (stamp, N)
+        self.counters = {"setpoints": 0, "commands": 0, "held": 0, "rejected": 0}
+        self._command = self.create_publisher(JointState, "autopilot/command", COMMAND_QOS)
+        self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
+        self.create_subscription(Odometry, "state", self._on_state, SENSOR_QOS)
+        self.create_subscription(WrenchStamped, "vpc/thrust", self._on_thrust, COMMAND_QOS)
+        self.create_subscription(TwistStamped, "vpc/setpoint", self._on_setpoint, COMMAND_QOS)
+        self.create_timer(1.0, self._publish_diagnostics)
+
+    def _build(self, values: dict[str, Any]) -> None:
+        self.controller = LateralController(
+            dataclass_from_values(LqriSettings, values, prefix="lqri."),
+            mass_kg=float(self._options["mass_kg"]),
+            gravity_mps2=float(self._options["gravity_mps2"]),
+        )
+
+    def _on_state(self, msg: Odometry) -> None:
+        try:
+            self._state = state_from_odometry(msg)
+        except GeometryError:
+            self.counters["rejected"] += 1
+
+    def _on_thrust(self, msg: WrenchStamped) -> None:
+        if finite(msg.wrench.force.z):
+            self._thrust = (stamp_to_seconds(msg.header.stamp), float(msg.wrench.force.z))
+        else:
+            self.counters["rejected"] += 1
+
+    def _on_setpoint(self, msg: TwistStamped) -> None:
+        self.counters["setpoints"] += 1
+        t = stamp_to_seconds(msg.header.stamp)
+        forward, lateral_frd = msg.twist.linear.x, -msg.twist.linear.y
+        yaw_rate_frd = -msg.twist.angular.z
+        timeout = float(self._options["input_timeout_s"])
+        state, thrust = self._state, self._thrust
+        hover = float(self._options["mass_kg"]) * float(self._options["gravity_mps2"])
+        if (
+            state is None
+            or thrust is None
+            or abs(t - state.time_s) > timeout
+            or abs(t - thrust[0]) > timeout
+            or not finite(forward, lateral_frd, yaw_rate_frd)
+        ):
+            self.counters["held"] += 1
+            self._command.publish(command_to_joint_state(hover, 0.0, 0.0, 0.0, msg.header.stamp))
+            return
+        pitch, roll = self.controller.step(state.v_forward, state.v_lateral, forward, lateral_frd)
+        total = tilt_compensated_thrust(thrust[1], state.roll, state.pitch)
+        self._command.publish(
+            command_to_joint_state(total, yaw_rate_frd, pitch, roll, msg.header.stamp)
+        )
+        self.counters["commands"] += 1
+
+    def _publish_diagnostics(self) -> None:
+        bad = self.counters["held"] + self.counters["rejected"]
+        level = DiagnosticStatus.OK if bad == 0 else DiagnosticStatus.WARN
+        self._diagnostics.publish(
+            diagnostic_array(self, "lqri", level, "running", dict(self.counters))
+        )
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point (``ros2 run spherical_vpc_ros lateral_controller``)."""
+    sys.exit(spin_node(LateralControllerNode, args))
+
+
+if __name__ == "__main__":
+    main()

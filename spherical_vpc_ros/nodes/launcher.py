@@ -1,0 +1,181 @@
+"""``svpc_launch``: start the avoidance graph (one process per node), record it, summarise.
+
+There is no ``ros2 launch`` on this machine: this launcher reads the same graph description
+(``config/graph.yaml``) as ``launch/avoidance_demo.launch.py``. It starts every node, waits
+for ``/sim/done`` (or ``--timeout``), stops the nodes with SIGINT (the recorder last, so the
+bag is complete and closed), exits non-zero if a node died, and prints the encounter summary
+from the bag with a plot.
+
+    svpc_launch --scenario fig5 --out runs/demo
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from spherical_vpc_ros.nodes.graph import NodeLaunch, graph_nodes
+from spherical_vpc_ros.sim.scenario import load_scenario
+
+
+class Graph:
+    """The running processes."""
+
+    def __init__(self, nodes: list[NodeLaunch], log_dir: Path) -> None:
+        self.nodes = nodes
+        self.log_dir = log_dir
+        self.processes: dict[str, subprocess.Popen] = {}
+        self.died: dict[str, int] = {}
+
+    def start(self) -> None:
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        env = dict(os.environ)
+        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        env.setdefault("PYTHONUNBUFFERED", "1")
+        for node in self.nodes:
+            log = open(self.log_dir / f"{node.name}.log", "w", encoding="utf-8")  # noqa: SIM115
+            self.processes[node.name] = subprocess.Popen(
+                node.command(), stdout=log, stderr=subprocess.STDOUT, env=env
+            )
+
+    def check(self) -> None:
+        """Record nodes that exited on their own."""
+        for name, process in self.processes.items():
+            code = process.poll()
+            if code is not None and name not in self.died:
+                self.died[name] = code
+
+    def stop(self, timeout_s: float = 15.0) -> dict[str, int]:
+        """SIGINT every node (recorder last), then SIGKILL what is left; exit codes."""
+        order = [n for n in self.processes if n != "bag_recorder"] + [
+            n for n in self.processes if n == "bag_recorder"
+        ]
+        codes: dict[str, int] = {}
+        for group in (order[:-1], order[-1:]):
+            for name in group:
+                if self.processes[name].poll() is None:
+                    self.processes[name].send_signal(signal.SIGINT)
+            for name in group:
+                try:
+                    codes[name] = self.processes[name].wait(timeout=timeout_s)
+                except subprocess.TimeoutExpired:
+                    self.processes[name].kill()
+                    codes[name] = self.processes[name].wait()
+        return codes
+
+
+def wait_for_done(timeout_s: float, graph: Graph) -> bool:
+    """Wait until /sim/done is true, a node dies, or the timeout."""
+    import rclpy
+    from std_msgs.msg import Bool
+
+    from spherical_vpc_ros.nodes.common import LATCHED_QOS
+
+    rclpy.init(args=["--ros-args", "-r", "__node:=svpc_launch"])
+    done = {"value": False}
+    node = rclpy.create_node("svpc_launch")
+    node.create_subscription(
+        Bool, "/sim/done", lambda m: done.update(value=bool(m.data)), LATCHED_QOS
+    )
+    deadline = time.monotonic() + timeout_s
+    try:
+        while time.monotonic() < deadline and not done["value"]:
+            rclpy.spin_once(node, timeout_sec=0.2)
+            graph.check()
+            if graph.died:
+                break
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return done["value"]
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario_path = Path(args.scenario)
+    if scenario_path.suffix not in (".yaml", ".yml"):
+        from spherical_vpc_ros.sim.report import default_scenario_dir
+
+        scenario_path = default_scenario_dir() / f"{args.scenario}.yaml"
+    scenario = load_scenario(scenario_path)
+    out: Path = args.out
+    bag_dir = None if args.no_record else out / "bag"
+    if bag_dir is not None and bag_dir.exists():
+        import shutil
+
+        shutil.rmtree(bag_dir)  # a re-run replaces its own previous bag
+    nodes = graph_nodes(
+        scenario, scenario_path, out, bag_dir=bag_dir, real_time_factor=args.real_time_factor
+    )
+    graph = Graph(nodes, out / "logs")
+    print(
+        f"starting {len(nodes)} nodes for {scenario.name} ({scenario.description}); "
+        f"logs in {out / 'logs'}",
+        flush=True,
+    )
+    graph.start()
+    started = time.monotonic()
+    try:
+        finished = wait_for_done(args.timeout, graph)
+    except KeyboardInterrupt:
+        finished = False
+    codes = graph.stop()
+    wall = time.monotonic() - started
+    died = {n: c for n, c in graph.died.items()}
+    print(f"graph ran {wall:.1f} s; scenario finished: {finished}; exit codes {codes}")
+    if died:
+        print(f"nodes that died: {died} (see {out / 'logs'})", file=sys.stderr)
+    if bag_dir is None:
+        return 0 if finished and not died else 1
+    from spherical_vpc_ros.bag.summary import plot_bag, summarise
+
+    summary = summarise(bag_dir, safety_radius_m=scenario.object.safety_radius_m)
+    summary["scenario"] = scenario.name
+    summary["wall_time_s"] = wall
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    figure = plot_bag(
+        bag_dir, out / "encounter.png", safety_radius_m=scenario.object.safety_radius_m
+    )
+    keys = (
+        "scenario",
+        "min_range_m",
+        "safety_radius_m",
+        "violated_safety",
+        "engaged_time_s",
+        "stop_time_s",
+        "solver_ms_median",
+        "solver_ms_max",
+    )
+    print(json.dumps({k: summary.get(k) for k in keys}, indent=2))
+    print("messages recorded per topic:")
+    for topic, count in summary["messages"].items():
+        print(f"  {topic:<32} {count}")
+    print(
+        f"bag: {bag_dir} (metadata.yaml + MCAP); plot: {figure}; summary: {out / 'summary.json'}"
+    )
+    ok = finished and not died and not summary.get("violated_safety", True)
+    return 0 if ok else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``svpc_launch``."""
+    parser = argparse.ArgumentParser(
+        prog="svpc_launch",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--scenario", default="fig5", help="scenario name or YAML path")
+    parser.add_argument("--out", type=Path, default=Path("runs/demo"))
+    parser.add_argument("--real-time-factor", type=float, default=1.0)
+    parser.add_argument("--timeout", type=float, default=120.0, help="wall seconds")
+    parser.add_argument("--no-record", action="store_true")
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

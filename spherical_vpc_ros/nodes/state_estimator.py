@@ -1,0 +1,175 @@
+"""``state_estimator``: mocap pose (or autopilot odometry) → estimated state (EKF).
+
+Subscribes ``mocap/pose`` (geometry_msgs/PoseStamped, ENU, as common mocap drivers publish)
+when ``source = mocap``, or ``odometry/in`` (nav_msgs/Odometry; only its pose is used) when
+``source = odometry``; optionally ``autopilot/command`` (sensor_msgs/JointState û) whose yaw
+rate and thrust drive the EKF's model (eqs. 9–10). Publishes ``state`` (nav_msgs/Odometry):
+pose in ``odom`` (ENU) with the attitude as measured, twist in ``base_stabilized`` (FLU level
+frame: forward, left, up velocities and the yaw rate), with covariances (−1 = not
+estimated). Time comes from the measurement stamps; out-of-order, duplicate and NaN samples
+are rejected and counted; long gaps re-initialise the filter.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from spherical_vpc_ros.core.errors import GeometryError
+from spherical_vpc_ros.core.estimation import EstimatorSettings, MocapEstimator
+from spherical_vpc_ros.nodes.common import (
+    COMMAND_QOS,
+    SENSOR_PUB_QOS,
+    SENSOR_QOS,
+    diagnostic_array,
+    spin_node,
+)
+from spherical_vpc_ros.nodes.conversions import (
+    command_from_joint_state,
+    pose_to_mocap,
+    state_to_odometry,
+)
+from spherical_vpc_ros.nodes.params import (
+    ParamSpec,
+    dataclass_from_values,
+    dataclass_specs,
+    declare_parameters,
+    install_validator,
+    validator_for,
+)
+
+DOCS = {
+    "position_noise_m": ("m", "mocap position noise σ", 1e-6, 10.0),
+    "yaw_noise_rad": ("rad", "mocap yaw noise σ", 1e-6, 1.0),
+    "accel_noise": ("(m/s^2)^2 s", "horizontal acceleration spectral density", 1e-9, 1e3),
+    "yaw_accel_noise": ("(rad/s^2)^2 s", "yaw acceleration spectral density", 1e-9, 1e3),
+    "vertical_accel_noise": ("(m/s^2)^2 s", "vertical acceleration spectral density", 1e-9, 1e3),
+    "yaw_damping": ("1/s", "λ of eq. (10) when the yaw-rate command is fused", 0.01, 100.0),
+    "mass_kg": ("kg", "mass for the thrust input (eq. 9)", 0.01, 100.0),
+    "gravity_mps2": ("m/s^2", "gravity", 1.0, 20.0),
+    "max_gap_s": ("s", "longer gaps re-initialise the filter", 0.001, 60.0),
+}
+NODE_SPECS = [
+    ParamSpec("source", "mocap", "'mocap' (PoseStamped) or 'odometry' (nav_msgs/Odometry)"),
+    ParamSpec("use_command_inputs", True, "fuse û's yaw rate and thrust into the model"),
+    ParamSpec("frame_id", "odom", "world frame of the published pose"),
+    ParamSpec("child_frame_id", "base_stabilized", "frame of the published twist"),
+]
+
+
+def estimator_specs() -> list[ParamSpec]:
+    """Parameter schema of the EKF settings."""
+    return dataclass_specs(EstimatorSettings(), DOCS, prefix="ekf.")
+
+
+def _check_node(values: dict[str, Any]) -> str | None:
+    if values.get("source") not in ("mocap", "odometry"):
+        return f"source = {values.get('source')!r}: allowed 'mocap' or 'odometry'"
+    return None
+
+
+class StateEstimatorNode(Node):
+    """Thin adapter around :class:`MocapEstimator`."""
+
+    def __init__(self) -> None:
+        super().__init__("state_estimator")
+        self._specs = estimator_specs()
+        values = declare_parameters(self, self._specs)
+        self._options = declare_parameters(self, NODE_SPECS)
+        validate = validator_for(EstimatorSettings, prefix="ekf.")
+        reason = validate(values) or _check_node(self._options)
+        if reason is not None:
+            raise ValueError(f"invalid parameters: {reason}")
+        self.estimator = MocapEstimator(
+            dataclass_from_values(EstimatorSettings, values, prefix="ekf.")
+        )
+        install_validator(self, self._specs, validate, self._apply)
+        install_validator(
+            self,
+            [s for s in NODE_SPECS if s.name != "source"],
+            lambda _v: None,
+            self._options.update,
+        )
+        self._command: tuple[float, float, float, float] | None = None
+        self._state = self.create_publisher(Odometry, "state", SENSOR_PUB_QOS)
+        self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
+        if self._options["source"] == "mocap":
+            self.create_subscription(PoseStamped, "mocap/pose", self._on_pose, SENSOR_QOS)
+        else:
+            self.create_subscription(Odometry, "odometry/in", self._on_odometry, SENSOR_QOS)
+        self.create_subscription(JointState, "autopilot/command", self._on_command, COMMAND_QOS)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self._malformed = 0
+
+    def _apply(self, values: dict[str, Any]) -> None:
+        # New noise settings take effect on a fresh filter (covariances depend on them).
+        self.estimator = MocapEstimator(
+            dataclass_from_values(EstimatorSettings, values, prefix="ekf.")
+        )
+
+    def _on_command(self, msg: JointState) -> None:
+        try:
+            self._command = command_from_joint_state(msg)
+        except ValueError:
+            self._malformed += 1
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        self._fuse(msg)
+
+    def _on_odometry(self, msg: Odometry) -> None:
+        pose = PoseStamped()
+        pose.header, pose.pose = msg.header, msg.pose.pose
+        self._fuse(pose)
+
+    def _fuse(self, msg: PoseStamped) -> None:
+        try:
+            t, position, yaw, roll, pitch = pose_to_mocap(msg)
+        except GeometryError:
+            self._malformed += 1
+            return
+        thrust = yaw_rate = None
+        if self._options["use_command_inputs"] and self._command is not None:
+            thrust, yaw_rate = self._command[0], self._command[1]
+        if not self.estimator.add_mocap(
+            t, position, yaw, roll=roll, pitch=pitch, yaw_rate_cmd=yaw_rate, thrust_n=thrust
+        ):
+            self.get_logger().warning(
+                "mocap sample rejected (out of order, duplicate or NaN)", throttle_duration_sec=1.0
+            )
+            return
+        self._state.publish(
+            state_to_odometry(
+                self.estimator.state(),
+                frame_id=str(self._options["frame_id"]),
+                child_frame_id=str(self._options["child_frame_id"]),
+                covariance=self.estimator.covariance(),
+            )
+        )
+
+    def _publish_diagnostics(self) -> None:
+        c = self.estimator.counters
+        values = {
+            "accepted": c.accepted,
+            "rejected_out_of_order": c.rejected_out_of_order,
+            "rejected_non_finite": c.rejected_non_finite,
+            "resets": c.resets,
+            "malformed": self._malformed,
+        }
+        bad = c.rejected_out_of_order + c.rejected_non_finite + self._malformed
+        level = DiagnosticStatus.OK if bad == 0 else DiagnosticStatus.WARN
+        self._diagnostics.publish(diagnostic_array(self, "ekf", level, "running", values))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point (``ros2 run spherical_vpc_ros state_estimator``)."""
+    sys.exit(spin_node(StateEstimatorNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,61 @@
+"""Helpers for node tests over real DDS: one node per process, a unique domain per run."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+DOMAIN_ID = str(1 + os.getpid() % 200)
+
+
+def ros_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = DOMAIN_ID
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def start_node(module: str, *ros_args: str, log: Path) -> subprocess.Popen:
+    """Start ``python -m module --ros-args …`` in its own process, output to ``log``."""
+    handle = open(log, "w", encoding="utf-8")  # noqa: SIM115 (closed with the process)
+    return subprocess.Popen(
+        [sys.executable, "-m", module, "--ros-args", *ros_args],
+        env=ros_env(),
+        stdout=handle,
+        stderr=subprocess.STDOUT,
+    )
+
+
+def stop_node(process: subprocess.Popen, timeout: float = 15.0) -> int:
+    """SIGINT and wait; the exit code (killed → −9)."""
+    import signal
+
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+    try:
+        return process.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        return process.wait()
+
+
+def spin_until(
+    node, condition: Callable[[], bool], timeout: float, step: Callable[[], None] | None = None
+) -> bool:
+    """Spin ``node`` (and call ``step`` each turn) until ``condition`` or ``timeout``."""
+    import rclpy
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if step is not None:
+            step()
+        rclpy.spin_once(node, timeout_sec=0.02)
+        if condition():
+            return True
+    return False

@@ -1,0 +1,277 @@
+"""Each node in its own process over real DDS: what it publishes, refused parameters, and
+bad or stale inputs (the node keeps running and counts them)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import (
+    PointStamped,
+    PoseStamped,
+    TwistStamped,
+    Vector3Stamped,
+    WrenchStamped,
+)
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from ros_helpers import spin_until, start_node, stop_node
+from sensor_msgs.msg import CameraInfo, Image, Imu, JointState
+from std_msgs.msg import String
+
+from spherical_vpc_ros.core.camera import CameraModel, mount_rotation
+from spherical_vpc_ros.core.derotation import pixel_to_level_features
+from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
+from spherical_vpc_ros.nodes.common import COMMAND_QOS, LATCHED_QOS, SENSOR_PUB_QOS
+from spherical_vpc_ros.nodes.conversions import (
+    array_to_image,
+    camera_info_from_model,
+    feature_from_msg,
+    feature_to_msg,
+    imu_from_attitude,
+    mocap_to_pose,
+    seconds_to_stamp,
+    state_from_odometry,
+    state_to_odometry,
+)
+from spherical_vpc_ros.sim.sky import SkyRenderer, SkySettings, Target
+
+
+class Inbox:
+    """Collects messages of one topic."""
+
+    def __init__(self, node, msg_type, topic, qos=COMMAND_QOS):
+        self.messages = []
+        self.sub = node.create_subscription(msg_type, topic, self.messages.append, qos)
+
+
+def _set_parameter(node, target: str, name: str, value: ParameterValue):
+    client = node.create_client(SetParameters, f"/{target}/set_parameters")
+    assert client.wait_for_service(timeout_sec=20)
+    future = client.call_async(
+        SetParameters.Request(parameters=[Parameter(name=name, value=value)])
+    )
+    spin_until(node, future.done, 20)
+    node.destroy_client(client)
+    return future.result().results[0]
+
+
+@pytest.fixture
+def node_process(tmp_path):
+    processes = []
+
+    def start(module, *args):
+        process = start_node(module, *args, log=tmp_path / f"{module.split('.')[-1]}.log")
+        processes.append(process)
+        return process
+
+    yield start
+    for process in processes:
+        assert stop_node(process) == 0, (tmp_path / "log").name
+    # Nodes must shut down cleanly on SIGINT (exit code 0, checked above).
+
+
+def test_vpc_avoider_node(ros_node, node_process):
+    process = node_process(
+        "spherical_vpc_ros.nodes.vpc_avoider", "-p", "avoidance.engage_window_s:=0.0"
+    )
+    setpoints = Inbox(ros_node, TwistStamped, "vpc/setpoint")
+    thrusts = Inbox(ros_node, WrenchStamped, "vpc/thrust")
+    modes = Inbox(ros_node, String, "vpc/mode", LATCHED_QOS)
+    state_pub = ros_node.create_publisher(Odometry, "state", SENSOR_PUB_QOS)
+    feature_pub = ros_node.create_publisher(Vector3Stamped, "feature", COMMAND_QOS)
+    # No state yet: the safe hold.
+    assert spin_until(
+        ros_node, lambda: any(m.data == "hold_no_state" for m in modes.messages), 30
+    ), "no safe hold without state"
+    assert spin_until(ros_node, lambda: len(thrusts.messages) > 0, 10)
+    assert thrusts.messages[-1].wrench.force.z == pytest.approx(0.71 * 9.81)
+
+    def now() -> float:
+        return ros_node.get_clock().now().nanoseconds * 1e-9
+
+    def feed(feature=True, bad=False):
+        t = now()
+        state_pub.publish(
+            state_to_odometry(
+                AircraftState(t, np.array([0.0, 0.0, -1.0]), v_forward=0.2),
+                frame_id="odom",
+                child_frame_id="base_stabilized",
+            )
+        )
+        if feature:
+            msg = feature_to_msg(
+                FeatureMeasurement(t, math.radians(75), math.radians(8)), "base_stabilized"
+            )
+            if bad:
+                msg.vector.x = float("nan")
+            feature_pub.publish(msg)
+
+    assert spin_until(
+        ros_node, lambda: any(m.data == "avoid" for m in modes.messages), 20, step=feed
+    ), "never engaged"
+    count = len(setpoints.messages)
+    assert spin_until(ros_node, lambda: len(setpoints.messages) > count + 5, 10, step=feed)
+    # The object is on the right: the spiral starts by turning left (positive ENU yaw rate).
+    assert setpoints.messages[-1].twist.angular.z > 0
+    assert setpoints.messages[-1].twist.linear.x == pytest.approx(0.2)
+    # A NaN feature is rejected and counted; the node keeps publishing.
+    spin_until(ros_node, lambda: False, 0.5, step=lambda: feed(bad=True))
+    count = len(setpoints.messages)
+    assert spin_until(ros_node, lambda: len(setpoints.messages) > count + 3, 10, step=feed)
+    assert process.poll() is None
+    # A parameter change that breaks the settings is refused with a reason …
+    result = _set_parameter(
+        ros_node,
+        "vpc_avoider",
+        "cost.r_diag",
+        ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=[-1.0, 0.5]),
+    )
+    assert not result.successful and "cost.r_diag" in result.reason
+    # … a read-only one too, and a valid one is taken.
+    result = _set_parameter(
+        ros_node,
+        "vpc_avoider",
+        "solver.horizon",
+        ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=5),
+    )
+    assert not result.successful
+    result = _set_parameter(
+        ros_node,
+        "vpc_avoider",
+        "avoidance.stop_threshold",
+        ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.9),
+    )
+    assert result.successful
+    # Stale state: back to the safe hold.
+    assert spin_until(ros_node, lambda: modes.messages[-1].data == "hold_no_state", 10)
+
+
+def test_sphere_projector_node(ros_node, node_process):
+    node_process("spherical_vpc_ros.nodes.sphere_projector")
+    features = Inbox(ros_node, Vector3Stamped, "feature")
+    info_pub = ros_node.create_publisher(CameraInfo, "camera_info", SENSOR_PUB_QOS)
+    imu_pub = ros_node.create_publisher(Imu, "imu", SENSOR_PUB_QOS)
+    det_pub = ros_node.create_publisher(PointStamped, "detection", COMMAND_QOS)
+    camera = CameraModel(
+        640,
+        480,
+        np.array([[400.0, 0, 330], [0, 405.0, 236], [0, 0, 1]]),
+        np.array([-0.2, 0.05, 0.0, 0.0, 0.0]),
+        "plumb_bob",
+        mount_rotation(3 * math.pi / 4),
+    )
+    roll, pitch = 0.05, -0.03
+
+    def feed(u=400.0, v=200.0):
+        stamp = ros_node.get_clock().now().to_msg()
+        info_pub.publish(camera_info_from_model(camera, stamp, "camera_optical_frame"))
+        imu_pub.publish(imu_from_attitude(roll, pitch, 0.4, stamp, "base_link"))
+        det = PointStamped()
+        det.header.stamp = stamp
+        det.point.x, det.point.y = u, v
+        det_pub.publish(det)
+
+    assert spin_until(ros_node, lambda: len(features.messages) >= 3, 20, step=feed)
+    got = feature_from_msg(features.messages[-1])
+    expected = pixel_to_level_features(camera, [[400.0, 200.0]], roll, pitch)[0]
+    assert got.sigma == pytest.approx(expected[0], abs=1e-6)
+    assert got.gamma == pytest.approx(expected[1], abs=1e-6)
+    # A pixel outside the image is rejected, the node keeps going.
+    spin_until(ros_node, lambda: False, 0.5)  # drain what is in flight
+    count = len(features.messages)
+    spin_until(ros_node, lambda: False, 0.5, step=lambda: feed(u=-50.0))
+    spin_until(ros_node, lambda: False, 0.3)
+    assert len(features.messages) == count
+    assert spin_until(ros_node, lambda: len(features.messages) > count, 10, step=feed)
+
+
+def test_feature_detector_node(ros_node, node_process):
+    process = node_process("spherical_vpc_ros.nodes.feature_detector")
+    detections = Inbox(ros_node, PointStamped, "detection")
+    image_pub = ros_node.create_publisher(Image, "image", SENSOR_PUB_QOS)
+    renderer = SkyRenderer(SkySettings(horizon_fraction=None), seed=2)
+    frame = {"k": 0}
+    truth = (300.4, 180.6)
+
+    def feed(bad=False):
+        k = frame["k"]
+        frame["k"] += 1
+        image = renderer.render(k, [Target(truth[0], truth[1], 3.0, -20.0)])
+        msg = array_to_image(image, "mono8", seconds_to_stamp(k / 30.0), "camera")
+        if bad:
+            msg.step = 10  # inconsistent with the width
+        image_pub.publish(msg)
+
+    assert spin_until(ros_node, lambda: len(detections.messages) >= 5, 30, step=feed)
+    d = detections.messages[-1].point
+    assert math.hypot(d.x - truth[0], d.y - truth[1]) < 1.0
+    spin_until(ros_node, lambda: False, 0.3, step=lambda: feed(bad=True))
+    count = len(detections.messages)
+    assert spin_until(ros_node, lambda: len(detections.messages) > count + 2, 10, step=feed)
+    assert process.poll() is None
+
+
+def test_state_estimator_node(ros_node, node_process):
+    node_process("spherical_vpc_ros.nodes.state_estimator")
+    states = Inbox(ros_node, Odometry, "state", SENSOR_PUB_QOS)
+    pose_pub = ros_node.create_publisher(PoseStamped, "mocap/pose", SENSOR_PUB_QOS)
+    clock = {"t": 100.0}
+
+    def feed(bad=False):
+        clock["t"] += 0.01
+        t = clock["t"]
+        position = np.array([0.3 * (t - 100.0), 0.0, -1.0])  # north at 0.3 m/s, heading north
+        msg = mocap_to_pose(t, position, 0.0, 0.0, 0.0, "odom")
+        if bad:
+            msg.pose.position.x = float("nan")
+        pose_pub.publish(msg)
+
+    assert spin_until(ros_node, lambda: len(states.messages) >= 200, 30, step=feed)
+    state = state_from_odometry(states.messages[-1])
+    assert state.v_forward == pytest.approx(0.3, abs=0.03)
+    assert abs(state.v_lateral) < 0.03 and abs(state.yaw) < 0.01
+    count = len(states.messages)
+    spin_until(ros_node, lambda: False, 0.2, step=lambda: feed(bad=True))
+    assert spin_until(ros_node, lambda: len(states.messages) > count + 5, 10, step=feed)
+
+
+def test_lateral_controller_node(ros_node, node_process):
+    node_process("spherical_vpc_ros.nodes.lateral_controller")
+    commands = Inbox(ros_node, JointState, "autopilot/command")
+    state_pub = ros_node.create_publisher(Odometry, "state", SENSOR_PUB_QOS)
+    thrust_pub = ros_node.create_publisher(WrenchStamped, "vpc/thrust", COMMAND_QOS)
+    setpoint_pub = ros_node.create_publisher(TwistStamped, "vpc/setpoint", COMMAND_QOS)
+
+    def feed(with_state=True):
+        t = ros_node.get_clock().now().nanoseconds * 1e-9
+        stamp = seconds_to_stamp(t)
+        if with_state:
+            state_pub.publish(
+                state_to_odometry(
+                    AircraftState(t, v_forward=0.0),
+                    frame_id="odom",
+                    child_frame_id="base_stabilized",
+                )
+            )
+        wrench = WrenchStamped()
+        wrench.header.stamp = stamp
+        wrench.wrench.force.z = 7.0
+        thrust_pub.publish(wrench)
+        setpoint = TwistStamped()
+        setpoint.header.stamp = stamp
+        setpoint.twist.linear.x = 0.5  # speed up: pitch nose down (negative)
+        setpoint.twist.angular.z = 0.2
+        setpoint_pub.publish(setpoint)
+
+    assert spin_until(ros_node, lambda: len(commands.messages) >= 5, 20, step=feed)
+    c = dict(zip(commands.messages[-1].name, commands.messages[-1].position, strict=True))
+    assert set(c) == {"thrust_n", "yaw_rate_radps", "pitch_rad", "roll_rad"}
+    assert c["pitch_rad"] < 0 and c["yaw_rate_radps"] == pytest.approx(-0.2)
+    assert c["thrust_n"] == pytest.approx(7.0)
+    # Without a fresh state: the level hold at hover thrust.
+    spin_until(ros_node, lambda: False, 0.6, step=lambda: feed(with_state=False))
+    c = dict(zip(commands.messages[-1].name, commands.messages[-1].position, strict=True))
+    assert c["pitch_rad"] == 0.0 and c["thrust_n"] == pytest.approx(0.71 * 9.81)
