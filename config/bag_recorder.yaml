@@ -9,3 +9,5 @@ bag_recorder:
     output: "runs/bag"
     # topics to record; [''] = every discovered topic
     topics: [""]
+    # 'topic:pkg/msg/Type' entries subscribed at start-up, before any publisher exists (nothing early is missed)
+    typed_topics: [""]

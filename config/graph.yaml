@@ -37,3 +37,27 @@ record:
   executable: bag_recorder
   module: spherical_vpc_ros.nodes.bag_recorder
   params: [bag_recorder.yaml]
+  # Subscribed at start-up (before publishers exist), so nothing early is missed; other
+  # topics are picked up by discovery.
+  topics:
+    /clock: rosgraph_msgs/msg/Clock
+    /mocap/pose: geometry_msgs/msg/PoseStamped
+    /imu: sensor_msgs/msg/Imu
+    /camera/image: sensor_msgs/msg/Image
+    /camera/camera_info: sensor_msgs/msg/CameraInfo
+    /camera/detection: geometry_msgs/msg/PointStamped
+    /camera/feature: geometry_msgs/msg/Vector3Stamped
+    /sim/virtual_feature: geometry_msgs/msg/Vector3Stamped
+    /sim/object: geometry_msgs/msg/PointStamped
+    /sim/truth: nav_msgs/msg/Odometry
+    /sim/done: std_msgs/msg/Bool
+    /state: nav_msgs/msg/Odometry
+    /vpc/setpoint: geometry_msgs/msg/TwistStamped
+    /vpc/thrust: geometry_msgs/msg/WrenchStamped
+    /vpc/cost: std_msgs/msg/Float64
+    /vpc/mode: std_msgs/msg/String
+    /vpc/solve_time_ms: std_msgs/msg/Float64
+    /vpc/input_stamp: std_msgs/msg/Header
+    /vpc/predicted_path: nav_msgs/msg/Path
+    /autopilot/command: sensor_msgs/msg/JointState
+    /diagnostics: diagnostic_msgs/msg/DiagnosticArray

@@ -7,6 +7,8 @@ sim:
     command_timeout_s: 0.3
     # world frame (ENU)
     frame_id: "odom"
+    # start flying once this many nodes subscribe to mocap/pose (the estimator, plus the recorder when recording) (range 0 … 100)
+    min_mocap_subscribers: 1
     # render and publish camera images
     publish_images: true
     # simulated seconds per wall second (range 0.05 … 20)

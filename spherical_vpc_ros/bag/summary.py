@@ -19,9 +19,9 @@ def summarise(path: str | Path, *, safety_radius_m: float = 0.5) -> dict[str, An
     series = encounter_series(path)
     truth, obj = series["truth"], series["object"]
     out: dict[str, Any] = {"bag": str(path), "safety_radius_m": safety_radius_m}
-    # Scenario time starts with the first autopilot command (the sim holds the world until
-    # then); bag times are the recorder's clock (sim time).
-    start = next((t_ns * 1e-9 for _, t_ns, _ in messages(path, ["/autopilot/command"])), 0.0)
+    # Scenario time starts with the first mocap sample (the sim holds the world until the
+    # graph is up); bag times are the recorder's clock (sim time).
+    start = next((t_ns * 1e-9 for _, t_ns, _ in messages(path, ["/mocap/pose"])), 0.0)
     out["scenario_start_s"] = start
     if len(truth) and len(obj):
         object_at = np.column_stack(

@@ -23,6 +23,12 @@ from spherical_vpc_ros.nodes.params import ParamSpec, declare_parameters
 SPECS = [
     ParamSpec("output", "runs/bag", "bag directory to create (must not exist)"),
     ParamSpec("topics", [""], "topics to record; [''] = every discovered topic"),
+    ParamSpec(
+        "typed_topics",
+        [""],
+        "'topic:pkg/msg/Type' entries subscribed at start-up, "
+        "before any publisher exists (nothing early is missed)",
+    ),
     ParamSpec("discovery_period_s", 0.2, "how often new topics are looked for", "s", 0.01, 10.0),
 ]
 LATCHED = ("/vpc/mode", "/sim/done")
@@ -44,6 +50,10 @@ class BagRecorderNode(Node):
         wanted = [t for t in self._values["topics"] if t]
         self._wanted = set(wanted) if wanted else None
         self._recorded: dict[str, Any] = {}
+        for entry in self._values["typed_topics"]:
+            if entry:
+                topic, _, type_name = entry.partition(":")
+                self._record(topic, type_name)
         self.create_timer(float(self._values["discovery_period_s"]), self._discover)
         self.get_logger().info(f"recording to {self.writer.path}")
 
@@ -53,23 +63,23 @@ class BagRecorderNode(Node):
                 continue
             if topic in ("/parameter_events", "/rosout") and self._wanted is None:
                 continue
-            type_name = types[0]
-            try:
-                cls = message_class(type_name)
-                self.writer.add_topic(topic, type_name)
-            except (ImportError, AttributeError, KeyError, ValueError) as error:
-                self.get_logger().warning(f"cannot record {topic}: {error}")
-                self._recorded[topic] = None
-                continue
-            durability = (
-                DurabilityPolicy.TRANSIENT_LOCAL if topic in LATCHED else DurabilityPolicy.VOLATILE
-            )
-            qos = QoSProfile(
-                depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=durability
-            )
-            self._recorded[topic] = self.create_subscription(
-                cls, topic, lambda data, t=topic: self._write(t, data), qos, raw=True
-            )
+            self._record(topic, types[0])
+
+    def _record(self, topic: str, type_name: str) -> None:
+        """Subscribe (raw) to ``topic`` and add it to the bag."""
+        try:
+            cls = message_class(type_name)
+            self.writer.add_topic(topic, type_name)
+        except (ImportError, AttributeError, KeyError, ValueError) as error:
+            self.get_logger().warning(f"cannot record {topic}: {error}")
+            self._recorded[topic] = None
+            return
+        latched = topic in LATCHED
+        durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+        self._recorded[topic] = self.create_subscription(
+            cls, topic, lambda data, t=topic: self._write(t, data), qos, raw=True
+        )
 
     def _write(self, topic: str, data: bytes) -> None:
         self.writer.write(topic, self.get_clock().now().nanoseconds, data)

@@ -98,16 +98,24 @@ def graph_nodes(
         return text
 
     entries = list(description["nodes"])
-    if bag_dir is not None:
-        entries.append(description["record"])
+    if bag_dir is not None:  # started first, so that it is subscribed before anything flies
+        entries.insert(0, description["record"])
     out = []
     for entry in entries:
         params = tuple(Path(fill(p)) if fill(p) != p else config / p for p in entry["params"])
         overrides: dict[str, Any] = {}
         if entry["name"] == "sim":
-            overrides = {"scenario": str(scenario_path), "real_time_factor": real_time_factor}
+            overrides = {
+                "scenario": str(scenario_path),
+                "real_time_factor": real_time_factor,
+                "min_mocap_subscribers": 2 if bag_dir is not None else 1,
+            }
         if entry["name"] == "bag_recorder":
-            overrides = {"output": str(bag_dir)}
+            typed = [f"{topic}:{msgtype}" for topic, msgtype in entry["topics"].items()]
+            overrides = {
+                "output": str(bag_dir),
+                "typed_topics": "[" + ",".join(f"'{t}'" for t in typed) + "]",
+            }
         out.append(
             NodeLaunch(
                 entry["name"],

@@ -20,7 +20,7 @@ import sys
 import time
 from pathlib import Path
 
-from spherical_vpc_ros.nodes.graph import NodeLaunch, graph_nodes
+from spherical_vpc_ros.nodes.graph import NodeLaunch, config_dir, graph_nodes
 from spherical_vpc_ros.sim.scenario import load_scenario
 
 
@@ -38,6 +38,9 @@ class Graph:
         env = dict(os.environ)
         env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         env.setdefault("PYTHONUNBUFFERED", "1")
+        profile = config_dir() / "fastdds_profile.xml"  # whole images in shared memory
+        if profile.exists():
+            env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(profile))
         for node in self.nodes:
             log = open(self.log_dir / f"{node.name}.log", "w", encoding="utf-8")  # noqa: SIM115
             self.processes[node.name] = subprocess.Popen(

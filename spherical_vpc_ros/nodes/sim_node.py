@@ -2,8 +2,10 @@
 
 It owns time: it publishes ``/clock`` (run it with ``use_sim_time: false``, every other
 node with ``true``) and steps the world at the mocap rate, paced at ``real_time_factor`` ×
-wall time. The aircraft and object are held still until the first ``autopilot/command``
-arrives (the graph's start-up); scenario time starts then.
+wall time. The aircraft and object are held still (and no mocap is published) until the
+graph is up — some node subscribes to ``mocap/pose`` and some node publishes
+``autopilot/command`` — so that the estimator starts on a moving aircraft, as in the
+ROS-free simulator; scenario time starts then.
 
 Subscribes ``autopilot/command`` (sensor_msgs/JointState û) and ``vpc/mode``
 (std_msgs/String, to end the run after RESUME). Publishes ``mocap/pose``
@@ -54,6 +56,15 @@ SPECS = [
     ParamSpec("publish_images", True, "render and publish camera images"),
     ParamSpec("command_timeout_s", 0.3, "older commands are replaced by hover", "s", 0.01, 10.0),
     ParamSpec("frame_id", "odom", "world frame (ENU)"),
+    ParamSpec(
+        "min_mocap_subscribers",
+        1,
+        "start flying once this many nodes subscribe to "
+        "mocap/pose (the estimator, plus the recorder when recording)",
+        "",
+        0,
+        100,
+    ),
 ]
 CAMERA_FRAME = "camera_optical_frame"
 
@@ -117,16 +128,22 @@ class SimNode(Node):
             self.get_logger().warning(f"command rejected: {error}", throttle_duration_sec=1.0)
             return
         self._command = (self._clock_s, PlantCommand(thrust, yaw_rate, pitch, roll))
-        if self._started_at is None:
-            self._started_at = self._clock_s
-            self.get_logger().info(f"first command at t = {self._clock_s:.2f} s: flying")
 
     def _on_mode(self, msg: String) -> None:
         if msg.data == "resume" and self._resume_at is None:
             self._resume_at = self._clock_s
 
+    def _graph_ready(self) -> bool:
+        return (
+            self.count_subscribers("mocap/pose") >= self._values["min_mocap_subscribers"]
+            and self.count_publishers("autopilot/command") > 0
+        )
+
     def _on_tick(self) -> None:
         tick = self.world.tick_s
+        if self._started_at is None and self._graph_ready():
+            self._started_at = self._clock_s
+            self.get_logger().info(f"graph up at t = {self._clock_s:.2f} s: flying")
         flying = self._started_at is not None and not self._done
         if flying:
             command = self.world.hover
@@ -140,7 +157,8 @@ class SimNode(Node):
         self._ticks += 1
         stamp = seconds_to_stamp(self._clock_s)
         self._pubs["clock"].publish(Clock(clock=stamp))
-        self._publish_sensors(stamp)
+        if self._started_at is not None:
+            self._publish_sensors(stamp)
         self._check_done()
 
     def _publish_sensors(self, stamp: TimeMsg) -> None:

@@ -200,6 +200,9 @@ class VpcAvoiderNode(Node):
         wrench.header.stamp, wrench.header.frame_id = stamp, "base_link"
         wrench.wrench.force.z = thrust
         self._thrust.publish(wrench)
+        if self._feature is not None:  # right after the command, for latency measurement
+            used = Header(stamp=seconds_to_stamp(self._feature.time_s), frame_id="feature")
+            self._input_stamp.publish(used)
 
     def _publish_mode(self, mode: str) -> None:
         if mode != self._last_mode:
@@ -215,9 +218,6 @@ class VpcAvoiderNode(Node):
             out.lateral_speed_ref,
             out.v_down_ref,
         )
-        if self._feature is not None:
-            used = Header(stamp=seconds_to_stamp(self._feature.time_s), frame_id="feature")
-            self._input_stamp.publish(used)
         self._cost.publish(Float64(data=float(out.cost)))
         if out.solve is not None:
             self._solve_time.publish(Float64(data=out.solve.solve_time_s * 1e3))
