@@ -4,15 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 import yaml
 
-from spherical_vpc_ros.nodes.vpc_avoider import NODE_SPECS
-from spherical_vpc_ros.nodes.vpc_avoider_schema import (
-    settings_from_parameters,
-    vpc_parameter_specs,
-)
+from spherical_vpc_ros.nodes.schemas import node_schemas, render_yaml
+from spherical_vpc_ros.nodes.vpc_avoider_schema import settings_from_parameters
 
 REPO = Path(__file__).resolve().parents[1]
+SCHEMAS = node_schemas()
 
 
 def _flatten(tree: dict, prefix: str = "") -> dict:
@@ -26,24 +25,33 @@ def _flatten(tree: dict, prefix: str = "") -> dict:
     return out
 
 
-def test_vpc_yaml_has_exactly_the_schema_with_a_comment_each():
-    path = REPO / "config" / "vpc_avoider.yaml"
-    data = yaml.safe_load(path.read_text())
-    values = _flatten(data["vpc_avoider"]["ros__parameters"])
-    schema = {s.name for s in [*NODE_SPECS, *vpc_parameter_specs()]}
-    assert set(values) == schema
+@pytest.mark.parametrize("node", sorted(SCHEMAS))
+def test_parameter_file_is_generated_from_the_schema(node):
+    path = REPO / "config" / f"{node}.yaml"
+    assert path.read_text() == render_yaml(node, SCHEMAS[node]), (
+        f"{path} drifted: run python -m spherical_vpc_ros.nodes.schemas config"
+    )
+    values = _flatten(yaml.safe_load(path.read_text())[node]["ros__parameters"])
+    assert set(values) == {s.name for s in SCHEMAS[node]}
     lines = path.read_text().splitlines()
     for i, line in enumerate(lines):
         stripped = line.strip()
         if stripped and not stripped.startswith("#") and not stripped.endswith(":"):
             assert lines[i - 1].strip().startswith("#"), f"no comment above {stripped!r}"
-    vpc_values = {k: v for k, v in values.items() if "." in k}
-    settings_from_parameters(vpc_values)  # the shipped file is valid
+
+
+def test_shipped_vpc_file_is_valid():
+    data = yaml.safe_load((REPO / "config" / "vpc_avoider.yaml").read_text())
+    values = _flatten(data["vpc_avoider"]["ros__parameters"])
+    settings_from_parameters({k: v for k, v in values.items() if "." in k})
 
 
 def test_readme_documents_every_parameter():
     readme = (REPO / "README.md").read_text()
     missing = [
-        s.name for s in [*NODE_SPECS, *vpc_parameter_specs()] if f"`{s.name}`" not in readme
+        f"{node}: {s.name}"
+        for node, specs in SCHEMAS.items()
+        for s in specs
+        if f"`{s.name}`" not in readme
     ]
     assert not missing
