@@ -15,3 +15,5 @@ sim:
     real_time_factor: 1.0
     # scenario name (in config/scenarios) or path to a YAML
     scenario: "fig5"
+    # once the graph is up, wait this long (sim time, world frozen) so every process has finished starting [s] (range 0 … 60)
+    startup_delay_s: 2.0

@@ -31,11 +31,10 @@ from spherical_vpc_ros.nodes.common import (
 from spherical_vpc_ros.nodes.conversions import array_to_image, image_to_array
 from spherical_vpc_ros.nodes.params import (
     ParamSpec,
-    dataclass_from_values,
     dataclass_specs,
     declare_parameters,
+    declare_settings,
     install_validator,
-    validator_for,
 )
 
 DOCS = {
@@ -76,17 +75,11 @@ class FeatureDetectorNode(Node):
 
     def __init__(self) -> None:
         super().__init__("feature_detector")
-        self._specs = detector_specs()
-        values = declare_parameters(self, self._specs)
         self._options: dict[str, Any] = declare_parameters(self, NODE_SPECS)
-        validate = validator_for(DetectorSettings, prefix="detector.")
-        reason = validate(values)
-        if reason is not None:
-            raise ValueError(f"invalid parameters: {reason}")
-        self.detector = PointDetector(
-            dataclass_from_values(DetectorSettings, values, prefix="detector.")
+        settings = declare_settings(
+            self, detector_specs(), DetectorSettings, "detector.", self._apply
         )
-        install_validator(self, self._specs, validate, self._apply)
+        self.detector = PointDetector(settings)
         install_validator(self, NODE_SPECS, lambda _v: None, self._options.update)
         self._mask = self._load_mask(str(self._options["mask_file"]))
         self._detection = self.create_publisher(PointStamped, "detection", COMMAND_QOS)
@@ -106,10 +99,8 @@ class FeatureDetectorNode(Node):
             raise ValueError(f"mask_file {path!r} cannot be read")
         return mask
 
-    def _apply(self, values: dict[str, Any]) -> None:
-        self.detector = PointDetector(
-            dataclass_from_values(DetectorSettings, values, prefix="detector.")
-        )
+    def _apply(self, settings: DetectorSettings) -> None:
+        self.detector = PointDetector(settings)
 
     def _on_image(self, msg: Image) -> None:
         stamp = msg.header.stamp

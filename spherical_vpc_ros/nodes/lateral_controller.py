@@ -32,11 +32,10 @@ from spherical_vpc_ros.nodes.conversions import (
 )
 from spherical_vpc_ros.nodes.params import (
     ParamSpec,
-    dataclass_from_values,
     dataclass_specs,
     declare_parameters,
+    declare_settings,
     install_validator,
-    validator_for,
 )
 
 DOCS = {
@@ -65,15 +64,8 @@ class LateralControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("lateral_controller")
-        self._specs = lqri_specs()
-        values = declare_parameters(self, self._specs)
         self._options: dict[str, Any] = declare_parameters(self, NODE_SPECS)
-        validate = validator_for(LqriSettings, prefix="lqri.")
-        reason = validate(values)
-        if reason is not None:
-            raise ValueError(f"invalid parameters: {reason}")
-        self._build(values)
-        install_validator(self, self._specs, validate, self._build)
+        self._build(declare_settings(self, lqri_specs(), LqriSettings, "lqri.", self._build))
         install_validator(self, NODE_SPECS, lambda _v: None, self._options.update)
         self._state: AircraftState | None = None
         self._thrust: tuple[float, float] | None = None  # (stamp, N)
@@ -85,9 +77,9 @@ class LateralControllerNode(Node):
         self.create_subscription(TwistStamped, "vpc/setpoint", self._on_setpoint, COMMAND_QOS)
         self.create_timer(1.0, self._publish_diagnostics)
 
-    def _build(self, values: dict[str, Any]) -> None:
+    def _build(self, settings: LqriSettings) -> None:
         self.controller = LateralController(
-            dataclass_from_values(LqriSettings, values, prefix="lqri."),
+            settings,
             mass_kg=float(self._options["mass_kg"]),
             gravity_mps2=float(self._options["gravity_mps2"]),
         )

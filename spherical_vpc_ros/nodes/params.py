@@ -168,3 +168,23 @@ def validator_for(cls: type, *, prefix: str = "") -> Callable[[dict[str, Any]], 
         return None
 
     return validate
+
+
+def declare_settings(
+    node: Node, specs: Sequence[ParamSpec], cls: type, prefix: str, apply: Callable[[Any], None]
+) -> Any:
+    """Declare a settings dataclass's parameters, build it, and keep it in sync.
+
+    Raises ``ValueError`` (the node refuses to start) if the initial values are invalid;
+    later changes are refused with the reason, or handed to ``apply`` as a new settings
+    object.
+    """
+    values = declare_parameters(node, specs)
+    validate = validator_for(cls, prefix=prefix)
+    reason = validate(values)
+    if reason is not None:
+        raise ValueError(f"invalid parameters: {reason}")
+    install_validator(
+        node, specs, validate, lambda v: apply(dataclass_from_values(cls, v, prefix=prefix))
+    )
+    return dataclass_from_values(cls, values, prefix=prefix)

@@ -4,7 +4,8 @@ It owns time: it publishes ``/clock`` (run it with ``use_sim_time: false``, ever
 node with ``true``) and steps the world at the mocap rate, paced at ``real_time_factor`` ×
 wall time. The aircraft and object are held still (and no mocap is published) until the
 graph is up — some node subscribes to ``mocap/pose`` and some node publishes
-``autopilot/command`` — so that the estimator starts on a moving aircraft, as in the
+``autopilot/command`` — and ``startup_delay_s`` more has passed (processes finish
+importing and loading), so that the estimator starts on a moving aircraft, as in the
 ROS-free simulator; scenario time starts then.
 
 Subscribes ``autopilot/command`` (sensor_msgs/JointState û) and ``vpc/mode``
@@ -57,6 +58,15 @@ SPECS = [
     ParamSpec("command_timeout_s", 0.3, "older commands are replaced by hover", "s", 0.01, 10.0),
     ParamSpec("frame_id", "odom", "world frame (ENU)"),
     ParamSpec(
+        "startup_delay_s",
+        2.0,
+        "once the graph is up, wait this long (sim time, world "
+        "frozen) so every process has finished starting",
+        "s",
+        0.0,
+        60.0,
+    ),
+    ParamSpec(
         "min_mocap_subscribers",
         1,
         "start flying once this many nodes subscribe to "
@@ -95,7 +105,8 @@ class SimNode(Node):
             seed=self.scenario.seed,
         )
         self._command: tuple[float, PlantCommand] | None = None
-        self._started_at: float | None = None  # world time when the first command came
+        self._ready_at: float | None = None  # clock when the graph was first seen up
+        self._started_at: float | None = None  # clock when the world started moving
         self._resume_at: float | None = None
         self._clock_s = 0.0
         self._ticks = 0
@@ -142,8 +153,12 @@ class SimNode(Node):
     def _on_tick(self) -> None:
         tick = self.world.tick_s
         if self._started_at is None and self._graph_ready():
-            self._started_at = self._clock_s
-            self.get_logger().info(f"graph up at t = {self._clock_s:.2f} s: flying")
+            if self._ready_at is None:
+                self._ready_at = self._clock_s
+                self.get_logger().info(f"graph up at t = {self._clock_s:.2f} s")
+            if self._clock_s - self._ready_at >= self._values["startup_delay_s"]:
+                self._started_at = self._clock_s
+                self.get_logger().info(f"flying from t = {self._clock_s:.2f} s")
         flying = self._started_at is not None and not self._done
         if flying:
             command = self.world.hover

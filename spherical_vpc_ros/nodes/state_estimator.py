@@ -37,11 +37,10 @@ from spherical_vpc_ros.nodes.conversions import (
 )
 from spherical_vpc_ros.nodes.params import (
     ParamSpec,
-    dataclass_from_values,
     dataclass_specs,
     declare_parameters,
+    declare_settings,
     install_validator,
-    validator_for,
 )
 
 DOCS = {
@@ -79,17 +78,13 @@ class StateEstimatorNode(Node):
 
     def __init__(self) -> None:
         super().__init__("state_estimator")
-        self._specs = estimator_specs()
-        values = declare_parameters(self, self._specs)
         self._options = declare_parameters(self, NODE_SPECS)
-        validate = validator_for(EstimatorSettings, prefix="ekf.")
-        reason = validate(values) or _check_node(self._options)
+        reason = _check_node(self._options)
         if reason is not None:
             raise ValueError(f"invalid parameters: {reason}")
         self.estimator = MocapEstimator(
-            dataclass_from_values(EstimatorSettings, values, prefix="ekf.")
+            declare_settings(self, estimator_specs(), EstimatorSettings, "ekf.", self._apply)
         )
-        install_validator(self, self._specs, validate, self._apply)
         install_validator(
             self,
             [s for s in NODE_SPECS if s.name != "source"],
@@ -107,11 +102,9 @@ class StateEstimatorNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         self._malformed = 0
 
-    def _apply(self, values: dict[str, Any]) -> None:
+    def _apply(self, settings: EstimatorSettings) -> None:
         # New noise settings take effect on a fresh filter (covariances depend on them).
-        self.estimator = MocapEstimator(
-            dataclass_from_values(EstimatorSettings, values, prefix="ekf.")
-        )
+        self.estimator = MocapEstimator(settings)
 
     def _on_command(self, msg: JointState) -> None:
         try:
