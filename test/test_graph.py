@@ -114,3 +114,23 @@ def test_plot_and_summary_written(demo_run):
     out, summary, _ = demo_run
     assert (out / "encounter.png").stat().st_size > 10_000
     assert summary["solver_ms_median"] is not None and summary["solver_ms_median"] < 5.0
+
+
+def test_replaying_the_bag_through_the_core_reproduces_the_commands(demo_run, tmp_path):
+    """The bag replay regression check: the same settings reproduce the recorded commands;
+    a changed weight does not."""
+    import yaml
+
+    from spherical_vpc_ros.bag.replay import replay, settings_from_files
+
+    out, _, _ = demo_run
+    files = [REPO / "config" / "vpc_avoider.yaml", out / "params" / "vpc_avoider.scenario.yaml"]
+    same = replay(out / "bag", settings_from_files(files))
+    assert same["steps"] > 300
+    assert same["match_fraction"] >= 0.7 and same["yaw_rate_diff_median"] < 0.01
+    changed = yaml.safe_load(files[1].read_text())
+    changed["vpc_avoider"]["ros__parameters"]["cost"]["q_diag"][4] = 10.0  # Q_γ 40 → 10
+    path = tmp_path / "changed.yaml"
+    path.write_text(yaml.safe_dump(changed))
+    other = replay(out / "bag", settings_from_files([files[0], path]))
+    assert other["match_fraction"] < same["match_fraction"] - 0.2

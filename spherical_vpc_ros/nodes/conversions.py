@@ -21,17 +21,18 @@ from spherical_vpc_ros.core.frames import (
     enu_quaternion_from_euler_ned,
     enu_to_ned,
     euler_ned_from_enu_quaternion,
-    flu_to_frd,
     frd_to_flu,
     ned_to_enu,
 )
-from spherical_vpc_ros.core.sphere import bearing_to_features, features_to_bearing
+from spherical_vpc_ros.core.message_fields import (
+    feature_from_vector,
+    stamp_seconds,
+    state_from_odometry_fields,
+)
+from spherical_vpc_ros.core.sphere import features_to_bearing
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
 
-
-def stamp_to_seconds(stamp: TimeMsg) -> float:
-    """builtin_interfaces/Time → seconds."""
-    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+stamp_to_seconds = stamp_seconds
 
 
 def seconds_to_stamp(seconds: float) -> TimeMsg:
@@ -40,14 +41,7 @@ def seconds_to_stamp(seconds: float) -> TimeMsg:
     return TimeMsg(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
-def feature_from_msg(msg: Vector3Stamped) -> FeatureMeasurement:
-    """A de-rotated line of sight (unit vector, FLU ``base_stabilized``) → (σ, γ) feature.
-
-    Raises :class:`GeometryError` for non-finite or degenerate vectors.
-    """
-    v = np.array([msg.vector.x, msg.vector.y, msg.vector.z], dtype=np.float64)
-    sigma, gamma = bearing_to_features(flu_to_frd(v))
-    return FeatureMeasurement(stamp_to_seconds(msg.header.stamp), float(sigma), float(gamma))
+feature_from_msg = feature_from_vector
 
 
 def feature_to_msg(feature: FeatureMeasurement, frame_id: str) -> Vector3Stamped:
@@ -60,28 +54,7 @@ def feature_to_msg(feature: FeatureMeasurement, frame_id: str) -> Vector3Stamped
     return msg
 
 
-def state_from_odometry(msg: Odometry) -> AircraftState:
-    """nav_msgs/Odometry (pose in ENU, twist in the FLU level frame) → AircraftState (NED)."""
-    q = msg.pose.pose.orientation
-    roll, pitch, yaw = euler_ned_from_enu_quaternion([q.x, q.y, q.z, q.w])
-    p = msg.pose.pose.position
-    position = enu_to_ned([p.x, p.y, p.z])
-    v = msg.twist.twist.linear
-    v_frd = flu_to_frd([v.x, v.y, v.z])
-    values = [*position, v_frd[0], v_frd[1], v_frd[2], msg.twist.twist.angular.z]
-    if not np.all(np.isfinite(values)):
-        raise GeometryError("odometry contains NaN or inf")
-    return AircraftState(
-        time_s=stamp_to_seconds(msg.header.stamp),
-        position_ned=position,
-        yaw=yaw,
-        roll=roll,
-        pitch=pitch,
-        v_forward=float(v_frd[0]),
-        v_lateral=float(v_frd[1]),
-        v_down=float(v_frd[2]),
-        yaw_rate=-float(msg.twist.twist.angular.z),
-    )
+state_from_odometry = state_from_odometry_fields
 
 
 def state_to_odometry(
