@@ -14,6 +14,17 @@ import numpy as np
 from spherical_vpc_ros.bag.reader import encounter_series, messages, topic_counts
 
 
+def _object_along_truth(truth: np.ndarray, obj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Object position interpolated at the truth stamps (ENU), and the range there."""
+    object_at = np.column_stack([np.interp(truth[:, 0], obj[:, 0], obj[:, k]) for k in (1, 2, 3)])
+    return object_at, np.linalg.norm(truth[:, 1:] - object_at, axis=1)
+
+
+def _safety_circle(ax: plt.Axes, x: float, y: float, radius: float) -> None:
+    theta = np.linspace(0, 2 * np.pi, 100)
+    ax.plot(x + radius * np.cos(theta), y + radius * np.sin(theta), "r-", lw=0.8)
+
+
 def summarise(path: str | Path, *, safety_radius_m: float = 0.5) -> dict[str, Any]:
     """Minimum range, safety, engage/stop times, solve times and counts from a bag."""
     series = encounter_series(path)
@@ -24,10 +35,7 @@ def summarise(path: str | Path, *, safety_radius_m: float = 0.5) -> dict[str, An
     start = next((t_ns * 1e-9 for _, t_ns, _ in messages(path, ["/mocap/pose"])), 0.0)
     out["scenario_start_s"] = start
     if len(truth) and len(obj):
-        object_at = np.column_stack(
-            [np.interp(truth[:, 0], obj[:, 0], obj[:, k]) for k in (1, 2, 3)]
-        )
-        ranges = np.linalg.norm(truth[:, 1:] - object_at, axis=1)
+        _, ranges = _object_along_truth(truth, obj)
         i = int(np.argmin(ranges))
         out.update(
             min_range_m=float(ranges[i]),
@@ -55,30 +63,16 @@ def plot_bag(path: str | Path, output: Path, *, safety_radius_m: float = 0.5) ->
     s = encounter_series(path)
     truth, obj, cost = s["truth"], s["object"], s["cost"]
     fig, axes = plt.subplots(1, 4, figsize=(16, 4))
-    theta = np.linspace(0, 2 * np.pi, 100)
     if len(truth) and len(obj):
-        object_at = np.column_stack(
-            [np.interp(truth[:, 0], obj[:, 0], obj[:, k]) for k in (1, 2, 3)]
-        )
-        ranges = np.linalg.norm(truth[:, 1:] - object_at, axis=1)
+        object_at, ranges = _object_along_truth(truth, obj)
         i = int(np.argmin(ranges))
         axes[0].plot(truth[:, 1], truth[:, 2], "k-", label="aircraft")
         axes[0].plot(obj[:, 1], obj[:, 2], "r--", label="object")
-        axes[0].plot(
-            object_at[i, 0] + safety_radius_m * np.cos(theta),
-            object_at[i, 1] + safety_radius_m * np.sin(theta),
-            "r-",
-            lw=0.8,
-        )
+        _safety_circle(axes[0], object_at[i, 0], object_at[i, 1], safety_radius_m)
         axes[0].set(xlabel="east (m)", ylabel="north (m)", title="top view", aspect="equal")
         axes[0].legend(fontsize=7)
         axes[1].plot(truth[:, 2], truth[:, 3], "k-")
-        axes[1].plot(
-            object_at[i, 1] + safety_radius_m * np.cos(theta),
-            object_at[i, 2] + safety_radius_m * np.sin(theta),
-            "r-",
-            lw=0.8,
-        )
+        _safety_circle(axes[1], object_at[i, 1], object_at[i, 2], safety_radius_m)
         axes[1].set(xlabel="north (m)", ylabel="up (m)", title="side view", aspect="equal")
         axes[2].plot(truth[:, 0], ranges, "m-")
         axes[2].axhline(safety_radius_m, color="r", ls=":")
