@@ -81,132 +81,154 @@ def run_resolution(
                     stderr=subprocess.STDOUT,
                 )
             )
-    rclpy.init()
-    node = rclpy.create_node("latency_probe")
-    pubs = {
-        "image": node.create_publisher(Image, "image", SENSOR_PUB_QOS),
-        "info": node.create_publisher(CameraInfo, "camera_info", SENSOR_PUB_QOS),
-        "imu": node.create_publisher(Imu, "imu", SENSOR_PUB_QOS),
-        "state": node.create_publisher(Odometry, "state", SENSOR_PUB_QOS),
-        "pose": node.create_publisher(PoseStamped, "mocap/pose", SENSOR_PUB_QOS),
-    }
-    counts = {"images": 0, "detections": 0, "features": 0, "commands": 0, "mocap": 0, "states": 0}
-    latencies: list[float] = []
-    seen: set[tuple[int, int]] = set()
+    try:
+        rclpy.init()
+        node = rclpy.create_node("latency_probe")
+        pubs = {
+            "image": node.create_publisher(Image, "image", SENSOR_PUB_QOS),
+            "info": node.create_publisher(CameraInfo, "camera_info", SENSOR_PUB_QOS),
+            "imu": node.create_publisher(Imu, "imu", SENSOR_PUB_QOS),
+            "state": node.create_publisher(Odometry, "state", SENSOR_PUB_QOS),
+            "pose": node.create_publisher(PoseStamped, "mocap/pose", SENSOR_PUB_QOS),
+        }
+        counts = {
+            "images": 0,
+            "detections": 0,
+            "features": 0,
+            "commands": 0,
+            "mocap": 0,
+            "states": 0,
+        }
+        latencies: list[float] = []
+        seen: set[tuple[int, int]] = set()
 
-    def on_stamp(msg: Header) -> None:
-        key = (msg.stamp.sec, msg.stamp.nanosec)
-        if key in seen:
-            return  # a timer step reusing an older feature
-        seen.add(key)
-        counts["commands"] += 1
-        latencies.append(time.time() - (msg.stamp.sec + 1e-9 * msg.stamp.nanosec))
+        def on_stamp(msg: Header) -> None:
+            key = (msg.stamp.sec, msg.stamp.nanosec)
+            if key in seen:
+                return  # a timer step reusing an older feature
+            seen.add(key)
+            counts["commands"] += 1
+            latencies.append(time.time() - (msg.stamp.sec + 1e-9 * msg.stamp.nanosec))
 
-    node.create_subscription(Header, "vpc/input_stamp", on_stamp, COMMAND_QOS)
-    node.create_subscription(
-        PointStamped,
-        "detection",
-        lambda _m: counts.__setitem__("detections", counts["detections"] + 1),
-        COMMAND_QOS,
-    )
-    node.create_subscription(
-        Vector3Stamped,
-        "feature",
-        lambda _m: counts.__setitem__("features", counts["features"] + 1),
-        COMMAND_QOS,
-    )
-    node.create_subscription(
-        Odometry,
-        "state",
-        lambda _m: counts.__setitem__("states", counts["states"] + 1),
-        SENSOR_PUB_QOS,
-    )
-    camera = CameraModel.pinhole(width, height, math.radians(90), R_body_cam=mount_rotation(0.0))
-    renderer = SkyRenderer(
-        replace(SkySettings(), width=width, height=height, horizon_fraction=None), seed=1
-    )
-    images = [
-        array_to_image(
-            renderer.render(k, [Target(width * 0.55 + 0.5 * k, height * 0.45, 3.0, -25.0)]),
-            "mono8",
-            seconds_to_stamp(0.0),
-            "camera",
+        node.create_subscription(Header, "vpc/input_stamp", on_stamp, COMMAND_QOS)
+        stage: dict[str, list[float]] = {"detection": [], "feature": []}
+
+        def arrival(name: str, count_key: str):
+            def callback(msg) -> None:
+                counts[count_key] += 1
+                stamp = msg.header.stamp
+                stage[name].append(time.time() - (stamp.sec + 1e-9 * stamp.nanosec))
+
+            return callback
+
+        node.create_subscription(
+            PointStamped, "detection", arrival("detection", "detections"), COMMAND_QOS
         )
-        for k in range(30)
-    ]
-    # Wait for discovery: every node process subscribed.
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and (
-        node.count_subscribers("image") < 1
-        or node.count_subscribers("feature") < 1
-        or (mocap and node.count_subscribers("mocap/pose") < 1)
-    ):
-        rclpy.spin_once(node, timeout_sec=0.05)
-    time.sleep(2.0)  # solver load in vpc_avoider
-    state = {"k": 0, "measuring": False}
-
-    def publish_image() -> None:
-        t = time.time()
-        stamp = seconds_to_stamp(t)
-        if not mocap:  # with mocap, state_estimator publishes the state
-            pubs["state"].publish(
-                state_to_odometry(
-                    AircraftState(t, np.array([0.0, 0.0, -1.0]), v_forward=0.2),
-                    frame_id="odom",
-                    child_frame_id="base_stabilized",
-                )
+        node.create_subscription(
+            Vector3Stamped, "feature", arrival("feature", "features"), COMMAND_QOS
+        )
+        node.create_subscription(
+            Odometry,
+            "state",
+            lambda _m: counts.__setitem__("states", counts["states"] + 1),
+            SENSOR_PUB_QOS,
+        )
+        camera = CameraModel.pinhole(
+            width, height, math.radians(90), R_body_cam=mount_rotation(0.0)
+        )
+        renderer = SkyRenderer(
+            replace(SkySettings(), width=width, height=height, horizon_fraction=None), seed=1
+        )
+        images = [
+            array_to_image(
+                renderer.render(k, [Target(width * 0.55 + 0.5 * k, height * 0.45, 3.0, -25.0)]),
+                "mono8",
+                seconds_to_stamp(0.0),
+                "camera",
             )
-            pubs["imu"].publish(imu_from_attitude(0.0, 0.0, 0.0, stamp, "base_link"))
-        pubs["info"].publish(camera_info_from_model(camera, stamp, "camera"))
-        image = images[state["k"] % len(images)]
-        image.header.stamp = seconds_to_stamp(time.time())  # as a driver stamps it
-        pubs["image"].publish(image)
-        state["k"] += 1
-        if state["measuring"]:
-            counts["images"] += 1
+            for k in range(30)
+        ]
+        # Wait for discovery: every node process subscribed.
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and (
+            node.count_subscribers("image") < 1
+            or node.count_subscribers("feature") < 1
+            or (mocap and node.count_subscribers("mocap/pose") < 1)
+        ):
+            rclpy.spin_once(node, timeout_sec=0.05)
+        time.sleep(2.0)  # solver load in vpc_avoider
+        state = {"k": 0, "measuring": False}
 
-    def publish_mocap() -> None:
-        t = time.time()
-        pubs["pose"].publish(
-            mocap_to_pose(t, np.array([0.2 * (t % 100), 0.0, -1.0]), 0.0, 0.0, 0.0, "odom")
-        )
-        pubs["imu"].publish(imu_from_attitude(0.0, 0.0, 0.0, seconds_to_stamp(t), "base_link"))
-        if state["measuring"]:
-            counts["mocap"] += 1
+        def publish_image() -> None:
+            t = time.time()
+            stamp = seconds_to_stamp(t)
+            if not mocap:  # with mocap, state_estimator publishes the state
+                pubs["state"].publish(
+                    state_to_odometry(
+                        AircraftState(t, np.array([0.0, 0.0, -1.0]), v_forward=0.2),
+                        frame_id="odom",
+                        child_frame_id="base_stabilized",
+                    )
+                )
+                pubs["imu"].publish(imu_from_attitude(0.0, 0.0, 0.0, stamp, "base_link"))
+            pubs["info"].publish(camera_info_from_model(camera, stamp, "camera"))
+            image = images[state["k"] % len(images)]
+            image.header.stamp = seconds_to_stamp(time.time())  # as a driver stamps it
+            pubs["image"].publish(image)
+            state["k"] += 1
+            if state["measuring"]:
+                counts["images"] += 1
 
-    timers = [node.create_timer(1.0 / 30.0, publish_image)]
-    if mocap:
-        timers.append(node.create_timer(0.01, publish_mocap))
-    warm_up_end = time.monotonic() + 2.0
-    while time.monotonic() < warm_up_end:
-        rclpy.spin_once(node, timeout_sec=0.01)
-    latencies.clear()
-    for key in counts:
-        counts[key] = 0
-    state["measuring"] = True
-    stop_at = time.monotonic() + seconds
-    while time.monotonic() < stop_at:
-        rclpy.spin_once(node, timeout_sec=0.01)
-    state["measuring"] = False
-    for timer in timers:
-        node.destroy_timer(timer)  # stop publishing; what is in flight still arrives
-    end = time.monotonic() + 1.0
-    while time.monotonic() < end:
-        rclpy.spin_once(node, timeout_sec=0.01)
-    node.destroy_node()
-    rclpy.try_shutdown()
-    for p in processes:
-        p.send_signal(signal.SIGINT)
-    for p in processes:
-        try:
-            p.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            p.kill()
+        def publish_mocap() -> None:
+            t = time.time()
+            pubs["pose"].publish(
+                mocap_to_pose(t, np.array([0.2 * (t % 100), 0.0, -1.0]), 0.0, 0.0, 0.0, "odom")
+            )
+            pubs["imu"].publish(imu_from_attitude(0.0, 0.0, 0.0, seconds_to_stamp(t), "base_link"))
+            if state["measuring"]:
+                counts["mocap"] += 1
+
+        timers = [node.create_timer(1.0 / 30.0, publish_image)]
+        if mocap:
+            timers.append(node.create_timer(0.01, publish_mocap))
+        warm_up_end = time.monotonic() + 2.0
+        while time.monotonic() < warm_up_end:
+            rclpy.spin_once(node, timeout_sec=0.01)
+        latencies.clear()
+        for values in stage.values():
+            values.clear()
+        for key in counts:
+            counts[key] = 0
+        state["measuring"] = True
+        stop_at = time.monotonic() + seconds
+        while time.monotonic() < stop_at:
+            rclpy.spin_once(node, timeout_sec=0.01)
+        state["measuring"] = False
+        for timer in timers:
+            node.destroy_timer(timer)  # stop publishing; what is in flight still arrives
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.01)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        for p in processes:  # never leave node processes behind, even on an error
+            p.send_signal(signal.SIGINT)
+        for p in processes:
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                p.kill()
     ms = np.array(latencies) * 1e3
+    stages = {
+        f"{name}_median_ms": float(np.median(v) * 1e3) if v else math.nan
+        for name, v in stage.items()
+    }
     return {
         "median_ms": float(np.median(ms)) if len(ms) else math.nan,
         "p95_ms": float(np.percentile(ms, 95)) if len(ms) else math.nan,
         **counts,
+        **stages,
     }
 
 
@@ -221,8 +243,10 @@ def main() -> None:
             results[f"{width}x{height}"] = r
             print(
                 f"latency {width}×{height}: median {r['median_ms']:.2f} ms, p95 "
-                f"{r['p95_ms']:.2f} ms over {r['commands']} commands; images "
-                f"{r['images']} → detections {r['detections']} → features {r['features']}",
+                f"{r['p95_ms']:.2f} ms over {r['commands']} commands (median image → "
+                f"detection {r['detection_median_ms']:.2f} ms, → feature "
+                f"{r['feature_median_ms']:.2f} ms); images {r['images']} → detections "
+                f"{r['detections']} → features {r['features']}",
                 flush=True,
             )
         for width, height in ((640, 480), (1280, 720)):
