@@ -20,6 +20,7 @@ from spherical_vpc_ros.core.detection.image import ImageInputError, to_gray_u8
 from spherical_vpc_ros.core.detection.spatial import (
     LocalStatistics,
     Polarity,
+    Workspace,
     cmo,
     line_kernels,
     max_pool2,
@@ -163,6 +164,7 @@ class PointDetector:
         self._shape: tuple[int, int] | None = None
         self._statistics: LocalStatistics | None = None
         self._mask_cache: tuple[np.ndarray, np.ndarray] | None = None
+        self._workspace: Workspace | None = None
         self._track: _Track | None = None
         self._next_id = 1
         self.counters = DetectorCounters()
@@ -201,9 +203,11 @@ class PointDetector:
             self.counters.size_changes += 1
             self.reset()
         self._shape = gray.shape
+        if self._workspace is None or self._workspace.shape != gray.shape:
+            self._workspace = Workspace(gray.shape)
         if s.presmooth:  # [1 2 1]/4 binomial ≈ Gaussian σ 0.85 px, matched to the PSF
-            gray = cv2.GaussianBlur(gray, (3, 3), 0)
-        response = cmo(gray, self._kernels, s.polarity)
+            gray = cv2.GaussianBlur(gray, (3, 3), 0, dst=self._workspace.smoothed)
+        response = cmo(gray, self._kernels, s.polarity, self._workspace)
         pooled = max_pool2(response)
         if mask is not None:  # at pooled resolution: a cell counts only if all of it is sky
             cv2.bitwise_and(pooled, self._pooled_mask(mask), dst=pooled)
