@@ -11,7 +11,7 @@ feature_detector:
       # CMO line length (odd); targets narrower respond [px] (range 3 … 31)
       structuring_length: 5
       # 'both', 'dark' (dark on bright) or 'bright'
-      polarity: "both"
+      polarity: "dark"
       # 3×3 binomial pre-filter matched to the PSF
       presmooth: true
       # local-contrast window (pooled px) [px] (range 4 … 512)
