@@ -52,10 +52,14 @@ def main() -> None:
                 f"{c.detection_probability:.2f} | {c.frames_to_confirm:.0f} | "
                 f"{c.localisation_rms_px:.2f} | {c.false_alarms_per_frame:.3f} |"
             )
+    n_frames = sequences * 2 * frames
     fa = false_alarm_rate(settings, sequences=sequences, frames=2 * frames, sky=sky)
+    # With zero counts, quote the 95 % upper bound (rule of three), not "0 per hour".
+    bound = max(fa, 3.0 / n_frames)
+    label = "95 % upper bound " if fa == 0 else ""
     print(
-        f"target-free: {fa:.4f} false alarms per frame = {fa * FPS * 3600:.0f} per hour "
-        f"at {FPS:.0f} fps"
+        f"target-free: {fa:.4f} false alarms per frame over {n_frames} frames ({label}"
+        f"{bound:.4f}/frame = {bound * FPS * 3600:.0f} per hour at {FPS:.0f} fps)"
     )
     thresholds = [3.0, 4.0, 4.5, 5.5, 7.0, 9.0]
     args.out.mkdir(parents=True, exist_ok=True)
