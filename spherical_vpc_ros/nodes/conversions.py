@@ -107,11 +107,6 @@ def state_to_odometry(
     return msg
 
 
-def yaw_rate_enu(yaw_rate_ned: float) -> float:
-    """Heading rate about ENU z (up) from the NED/FRD rate about z (down)."""
-    return -yaw_rate_ned
-
-
 def finite(*values: float) -> bool:
     """True when every value is a finite number."""
     return all(math.isfinite(v) for v in values)
