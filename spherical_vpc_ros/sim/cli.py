@@ -6,6 +6,7 @@ Examples::
     svpc_sim report --out runs/report          # the whole paper set
     svpc_sim demo --out runs/demo              # the main job
     svpc_sim detect frames/ --labels truth.csv # the point detector on your own images
+    svpc_sim montecarlo --runs 200             # miss-distance statistics
 """
 
 from __future__ import annotations
@@ -151,6 +152,29 @@ def cmd_detect(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_montecarlo(args: argparse.Namespace) -> int:
+    """Miss-distance statistics over randomised encounters."""
+    import math
+
+    from spherical_vpc_ros.sim.montecarlo import monte_carlo, write_monte_carlo
+
+    scenario_path = args.scenario or default_scenario_dir() / "fig7.yaml"
+    (base,) = load_scenarios([scenario_path])
+    result = monte_carlo(
+        base,
+        args.runs,
+        seed=args.seed,
+        position_spread_m=args.spread,
+        max_object_speed=args.max_speed,
+        heading_spread=math.radians(args.heading_spread_deg),
+    )
+    write_monte_carlo(result, args.out, base.object.safety_radius_m)
+    summary = {k: v for k, v in result.items() if k != "rows"}
+    print(json.dumps(summary, indent=2))
+    print(f"written to {args.out}/ (stats.json, miss_distance.png)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="svpc_sim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -177,6 +201,15 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--scenario", type=Path, default=None)
     demo.add_argument("--out", type=Path, default=Path("runs/demo"))
     demo.set_defaults(func=cmd_demo)
+    mc = sub.add_parser("montecarlo", help="miss-distance statistics, randomised encounters")
+    mc.add_argument("--scenario", type=Path, default=None, help="base scenario (fig7)")
+    mc.add_argument("--runs", type=int, default=100)
+    mc.add_argument("--seed", type=int, default=0)
+    mc.add_argument("--spread", type=float, default=0.3, help="object start ± (m)")
+    mc.add_argument("--max-speed", type=float, default=0.1, help="object speed up to (m/s)")
+    mc.add_argument("--heading-spread-deg", type=float, default=10.0)
+    mc.add_argument("--out", type=Path, default=Path("runs/montecarlo"))
+    mc.set_defaults(func=cmd_montecarlo)
     detect = sub.add_parser("detect", help="run the point detector over your own images")
     detect.add_argument("images", nargs="+", help="image files or directories (sorted order)")
     detect.add_argument("--labels", type=Path, help="CSV with columns file,u,v (truth, px)")
