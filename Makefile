@@ -31,6 +31,7 @@ demo-sim: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check spherical_vpc_ros test benchmarks
 	$(VENV)/bin/ruff format --check spherical_vpc_ros test benchmarks
+	$(VENV)/bin/mypy spherical_vpc_ros
 
 test: lint
 	$(VENV)/bin/pytest -q

@@ -72,7 +72,7 @@ def feature_topic_used(bag: Path) -> str:
     return best
 
 
-def replay(bag: Path, settings: VpcSettings, *, tolerance: float = 0.02) -> dict[str, float]:
+def replay(bag: Path, settings: VpcSettings, *, tolerance: float = 0.02) -> dict[str, Any]:
     """Step the avoider through the bag; figures of agreement with the recording."""
     feature_topic = feature_topic_used(bag)
     avoider = VpcAvoider(settings)

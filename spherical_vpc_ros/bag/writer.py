@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from rosbags.interfaces import Connection
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
@@ -24,7 +25,7 @@ class BagWriter:
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self._writer = Writer(self.path, version=8, storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
-        self._connections: dict[str, object] = {}
+        self._connections: dict[str, Connection] = {}
         self.counts: dict[str, int] = {}
         self.closed = False
 

@@ -77,9 +77,11 @@ class BagRecorderNode(Node):
         latched = topic in LATCHED
         durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
-        self._recorded[topic] = self.create_subscription(
-            cls, topic, lambda data, t=topic: self._write(t, data), qos, raw=True
-        )
+
+        def record(data: bytes, recorded_topic: str = topic) -> None:
+            self._write(recorded_topic, data)
+
+        self._recorded[topic] = self.create_subscription(cls, topic, record, qos, raw=True)
 
     def _write(self, topic: str, data: bytes) -> None:
         self.writer.write(topic, self.get_clock().now().nanoseconds, data)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -35,7 +35,7 @@ LATCHED_QOS = QoSProfile(
 
 
 def diagnostic_array(
-    node: Node, name: str, level: bytes, message: str, values: dict[str, object]
+    node: Node, name: str, level: bytes, message: str, values: Mapping[str, object]
 ) -> DiagnosticArray:
     """A one-status DiagnosticArray stamped with the node's clock."""
     array = DiagnosticArray()

@@ -8,6 +8,7 @@ conversion goes through :mod:`spherical_vpc_ros.core.frames`.
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
@@ -15,7 +16,7 @@ from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Image, Imu, JointState
 
-from spherical_vpc_ros.core.camera import CameraModel
+from spherical_vpc_ros.core.camera import CameraModel, DistortionModel
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.frames import (
     enu_quaternion_from_euler_ned,
@@ -176,7 +177,7 @@ def array_to_image(array: np.ndarray, encoding: str, stamp: TimeMsg, frame_id: s
 
 def camera_from_info(info: CameraInfo, R_body_cam: np.ndarray) -> CameraModel:
     """sensor_msgs/CameraInfo + mount rotation → CameraModel (raises GeometryError)."""
-    model = info.distortion_model or "plumb_bob"
+    model = cast(DistortionModel, info.distortion_model or "plumb_bob")  # validated there
     return CameraModel(
         int(info.width),
         int(info.height),

@@ -30,6 +30,7 @@ from spherical_vpc_ros.nodes.common import (
 )
 from spherical_vpc_ros.nodes.conversions import array_to_image, image_to_array
 from spherical_vpc_ros.nodes.params import (
+    Doc,
     ParamSpec,
     dataclass_specs,
     declare_parameters,
@@ -37,7 +38,7 @@ from spherical_vpc_ros.nodes.params import (
     install_validator,
 )
 
-DOCS = {
+DOCS: dict[str, Doc] = {
     "structuring_length": ("px", "CMO line length (odd); targets narrower respond", 3, 31),
     "polarity": ("", "'both', 'dark' (dark on bright) or 'bright'", None, None),
     "presmooth": ("", "3×3 binomial pre-filter matched to the PSF", None, None),

@@ -31,6 +31,7 @@ from spherical_vpc_ros.nodes.conversions import (
     state_from_odometry,
 )
 from spherical_vpc_ros.nodes.params import (
+    Doc,
     ParamSpec,
     dataclass_specs,
     declare_parameters,
@@ -38,7 +39,7 @@ from spherical_vpc_ros.nodes.params import (
     install_validator,
 )
 
-DOCS = {
+DOCS: dict[str, Doc] = {
     "q_velocity": ("(s/m)^2", "LQR weight on (v − v_ref)^2", 1e-9, 1e6),
     "q_integral": ("1/m^2", "LQR weight on the integral state", 1e-12, 1e6),
     "r_command": ("1/rad^2", "LQR weight on the tilt command", 1e-9, 1e6),

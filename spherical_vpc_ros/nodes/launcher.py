@@ -83,9 +83,11 @@ def wait_for_done(timeout_s: float, graph: Graph) -> bool:
     rclpy.init(args=["--ros-args", "-r", "__node:=svpc_launch"])
     done = {"value": False}
     node = rclpy.create_node("svpc_launch")
-    node.create_subscription(
-        Bool, "/sim/done", lambda m: done.update(value=bool(m.data)), LATCHED_QOS
-    )
+
+    def on_done(message: Bool) -> None:
+        done["value"] = bool(message.data)
+
+    node.create_subscription(Bool, "/sim/done", on_done, LATCHED_QOS)
     deadline = time.monotonic() + timeout_s
     try:
         while time.monotonic() < deadline and not done["value"]:

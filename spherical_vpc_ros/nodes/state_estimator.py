@@ -36,6 +36,7 @@ from spherical_vpc_ros.nodes.conversions import (
     state_to_odometry,
 )
 from spherical_vpc_ros.nodes.params import (
+    Doc,
     ParamSpec,
     dataclass_specs,
     declare_parameters,
@@ -43,7 +44,7 @@ from spherical_vpc_ros.nodes.params import (
     install_validator,
 )
 
-DOCS = {
+DOCS: dict[str, Doc] = {
     "position_noise_m": ("m", "mocap position noise σ", 1e-6, 10.0),
     "yaw_noise_rad": ("rad", "mocap yaw noise σ", 1e-6, 1.0),
     "accel_noise": ("(m/s^2)^2 s", "horizontal acceleration spectral density", 1e-9, 1e3),

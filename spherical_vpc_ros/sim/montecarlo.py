@@ -39,11 +39,9 @@ def randomised(
     aircraft = replace(
         base.aircraft, yaw=base.aircraft.yaw + rng.uniform(-heading_spread, heading_spread)
     )
-    obj = replace(
-        base.object,
-        position_ned=tuple(float(v) for v in position),
-        velocity_ned=tuple(float(v) for v in velocity),
-    )
+    px, py, pz = (float(v) for v in position)
+    vx, vy, vz = (float(v) for v in velocity)
+    obj = replace(base.object, position_ned=(px, py, pz), velocity_ned=(vx, vy, vz))
     return replace(base, aircraft=aircraft, object=obj, seed=seed, name=f"{base.name}_mc{seed}")
 
 

@@ -10,6 +10,7 @@ PSF, so sub-pixel objects get dimmer, not smaller. Images are rendered per frame
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -86,8 +87,8 @@ class SkyRenderer:
         self._vignette = (1.0 - s.vignetting * r2 / 2.0).astype(np.float32)
         self._background = np.broadcast_to(sky, (s.height, s.width)).astype(np.float32)
         pad = 256
-        field = self.rng.normal(0, 1, (s.height + pad, s.width + pad)).astype(np.float32)
-        field = cv2.GaussianBlur(field, (0, 0), s.cloud_scale_px)
+        noise = self.rng.normal(0, 1, (s.height + pad, s.width + pad)).astype(np.float32)
+        field = cv2.GaussianBlur(noise, (0, 0), s.cloud_scale_px)
         field *= s.cloud_amplitude / (field.std() + 1e-9)
         self._clouds, self._pad = field, pad
         self._terrain_mask = np.zeros((s.height, s.width), bool)
@@ -106,7 +107,7 @@ class SkyRenderer:
         """uint8 mask, 255 where the sky is."""
         return np.where(self._terrain_mask, 0, 255).astype(np.uint8)
 
-    def render_float(self, frame: int, targets: list[Target] = ()) -> np.ndarray:
+    def render_float(self, frame: int, targets: Sequence[Target] = ()) -> np.ndarray:
         """Frame ``frame`` as float32 gray levels (before noise quantisation)."""
         s = self.settings
         dx = int(frame * s.cloud_velocity_px[0]) % self._pad
@@ -123,7 +124,7 @@ class SkyRenderer:
     def render(
         self,
         frame: int,
-        targets: list[Target] = (),
+        targets: Sequence[Target] = (),
         *,
         encoding: str = "mono8",
     ) -> np.ndarray:

@@ -239,7 +239,7 @@ class PointDetector:
         """0/255 mask at pooled resolution, cached while the caller passes the same mask."""
         cached = self._mask_cache
         if cached is None or cached[0] is not mask:
-            sky = cv2.compare(mask, 0, cv2.CMP_NE)
+            sky = np.where(mask != 0, 255, 0).astype(np.uint8)
             h, w = sky.shape[0] // 2 * 2, sky.shape[1] // 2 * 2
             pooled = np.ascontiguousarray(
                 cv2.erode(sky[:h, :w], np.ones((2, 2), np.uint8))[::2, ::2]
@@ -253,7 +253,7 @@ class PointDetector:
         if best < s.detection_threshold:
             return []
         if s.max_candidates == 1:
-            return [location]
+            return [(int(location[0]), int(location[1]))]
         radius = max(1, s.min_separation_px // 4)
         local_max = cv2.dilate(score, np.ones((2 * radius + 1, 2 * radius + 1), np.uint8))
         ys, xs = np.nonzero((score >= local_max) & (score >= s.detection_threshold))

@@ -70,7 +70,7 @@ class HmmFilterBank:
             self._evidence = np.zeros_like(z)
             self.score = np.zeros_like(z)
         assert self._evidence is not None and self.score is not None
-        cv2.subtract(z, self.bias, dst=self._evidence)
+        np.subtract(z, np.float32(self.bias), out=self._evidence)
         for i, (buffers, (src, dst, border)) in enumerate(
             zip(self._maps, self._views, strict=True)
         ):

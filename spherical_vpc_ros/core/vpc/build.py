@@ -88,7 +88,7 @@ def structure_key(settings: VpcSettings) -> str:
         digest.update((here / name).read_bytes())
     s = settings.solver
     digest.update(f"{s.horizon}|{s.sample_time_s!r}|{s.rk4_substeps}".encode())
-    digest.update(f"{ca.__version__}|{sysconfig.get_platform()}|{_compiler()}".encode())
+    digest.update(f"{ca.CasadiMeta.version()}|{sysconfig.get_platform()}|{_compiler()}".encode())
     return digest.hexdigest()[:16]
 
 

@@ -14,6 +14,8 @@ solver serves every tuning of them.
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 
 from spherical_vpc_ros.core.vpc.settings import ModelSettings
@@ -22,7 +24,9 @@ from spherical_vpc_ros.core.vpc.settings import ModelSettings
 MODEL_PARAMETER_NAMES = ("forward_speed", "reference_range", "yaw_damping", "mass", "gravity")
 N_MODEL_PARAMETERS = len(MODEL_PARAMETER_NAMES)
 
-Symbolic = ca.SX | ca.MX
+#: CasADi symbolic expression (SX or MX); typed loosely because the casadi stubs do not
+#: type arithmetic across the two.
+Symbolic = Any
 
 
 def model_parameter_vector(

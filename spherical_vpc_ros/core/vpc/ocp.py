@@ -229,7 +229,12 @@ def ipopt_multiple_shooting_problem(settings: VpcSettings) -> tuple[dict[str, ca
     u_lb = [b.thrust_min_n, b.yaw_rate_cmd_min]
     u_ub = [b.thrust_max_n, b.yaw_rate_cmd_max]
     x = _part(P, "x0")
-    w, lbw, ubw, g, residuals, u_index = [], [], [], [], [], []
+    w: list[ca.SX] = []
+    g: list[ca.SX] = []
+    residuals: list[ca.SX] = []
+    lbw: list[float] = []
+    ubw: list[float] = []
+    u_index: list[int] = []
     for k in range(N):
         u = ca.SX.sym(f"u{k}", N_CONTROLS)
         u_index += list(range(sum(v.shape[0] for v in w), sum(v.shape[0] for v in w) + 2))

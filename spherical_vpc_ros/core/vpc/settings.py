@@ -248,10 +248,11 @@ class VpcSettings:
             raise ConfigError(
                 f"unknown VPC settings sections {sorted(unknown)}; allowed {sorted(sections)}"
             )
-        built: dict[str, Any] = {}
-        for name, section_field in sections.items():
-            section_type = section_field.default_factory  # type: ignore[misc]
-            built[name] = _section_from_dict(name, section_type(), data.get(name) or {})
+        defaults = cls()
+        built = {
+            name: _section_from_dict(name, getattr(defaults, name), data.get(name) or {})
+            for name in sections
+        }
         return cls(**built)
 
     @classmethod

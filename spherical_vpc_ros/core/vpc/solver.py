@@ -85,10 +85,11 @@ class _BufferedCall:
     def __init__(self, function: ca.Function, inputs: list[np.ndarray]) -> None:
         self._buffer, self._trigger = function.buffer()
         self.outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
+        # CasADi's SWIG typemap takes the size from the buffer itself; its stubs say otherwise.
         for i, array in enumerate(inputs):
-            self._buffer.set_arg(i, memoryview(array))
+            self._buffer.set_arg(i, memoryview(array))  # type: ignore[call-arg, arg-type]
         for i, array in enumerate(self.outputs):
-            self._buffer.set_res(i, memoryview(array))
+            self._buffer.set_res(i, memoryview(array))  # type: ignore[call-arg, arg-type]
 
     def __call__(self) -> list[np.ndarray] | None:
         """Evaluate; None if the function reported failure (e.g. an infeasible QP)."""
