@@ -61,12 +61,14 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception as error:  # a configuration refused at start: say why, exit non-zero
-        if node is None:
+    except Exception as error:
+        if node is None:  # a configuration refused at start: say why, exit non-zero
             rclpy.logging.get_logger("spherical_vpc_ros").fatal(f"cannot start: {error}")
             code = 1
-        else:
+        elif rclpy.ok():
             raise
+        # Otherwise SIGINT had already shut the context down while the executor was taking
+        # a message (rclpy raises from the half-torn-down subscription): a clean stop.
     finally:
         if node is not None:
             node.destroy_node()

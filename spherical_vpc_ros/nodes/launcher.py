@@ -135,6 +135,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"graph ran {wall:.1f} s; scenario finished: {finished}; exit codes {codes}")
     if died:
         print(f"nodes that died: {died} (see {out / 'logs'})", file=sys.stderr)
+    unclean = {n: c for n, c in codes.items() if c != 0 and n not in died}
+    if unclean:
+        print(
+            f"warning: nodes that did not stop cleanly on SIGINT: {unclean} (see {out / 'logs'})",
+            file=sys.stderr,
+        )
     if bag_dir is None:
         return 0 if finished and not died else 1
     from spherical_vpc_ros.bag.summary import plot_bag, summarise
