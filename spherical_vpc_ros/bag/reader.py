@@ -10,6 +10,8 @@ import numpy as np
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
+from spherical_vpc_ros.core.message_fields import stamp_seconds
+
 
 def topic_counts(path: str | Path) -> dict[str, tuple[str, int]]:
     """topic → (message type, message count) from the bag's metadata."""
@@ -26,11 +28,6 @@ def messages(path: str | Path, topics: list[str] | None = None) -> Iterator[tupl
             yield connection.topic, timestamp, typestore.deserialize_cdr(raw, connection.msgtype)
 
 
-def stamp_s(header: Any) -> float:
-    """Seconds of a deserialized header stamp."""
-    return header.stamp.sec + 1e-9 * header.stamp.nanosec
-
-
 def encounter_series(path: str | Path) -> dict[str, np.ndarray]:
     """Truth positions (ENU), object, J_OPT, modes and solve times from a demo bag."""
     truth, objects, costs, modes = [], [], [], []
@@ -40,9 +37,11 @@ def encounter_series(path: str | Path) -> dict[str, np.ndarray]:
         t = t_ns * 1e-9
         if topic == "/sim/truth":
             p = msg.pose.pose.position
-            truth.append((stamp_s(msg.header), p.x, p.y, p.z))
+            truth.append((stamp_seconds(msg.header.stamp), p.x, p.y, p.z))
         elif topic == "/sim/object":
-            objects.append((stamp_s(msg.header), msg.point.x, msg.point.y, msg.point.z))
+            objects.append(
+                (stamp_seconds(msg.header.stamp), msg.point.x, msg.point.y, msg.point.z)
+            )
         elif topic == "/vpc/cost":
             costs.append((t, msg.data))
         else:

@@ -28,7 +28,7 @@ from spherical_vpc_ros.nodes.common import (
     diagnostic_array,
     spin_node,
 )
-from spherical_vpc_ros.nodes.conversions import array_to_image, image_to_array
+from spherical_vpc_ros.nodes.conversions import array_to_image, image_to_array, stamp_to_seconds
 from spherical_vpc_ros.nodes.params import (
     Doc,
     ParamSpec,
@@ -105,7 +105,7 @@ class FeatureDetectorNode(Node):
 
     def _on_image(self, msg: Image) -> None:
         stamp = msg.header.stamp
-        t = stamp.sec + 1e-9 * stamp.nanosec
+        t = stamp_to_seconds(stamp)
         try:
             array = image_to_array(msg)
         except ValueError as error:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from spherical_vpc_ros.core.camera import CameraModel, mount_rotation
-from spherical_vpc_ros.core.derotation import derotate, pixel_to_level_features
+from spherical_vpc_ros.core.derotation import derotate, level_from_body, pixel_to_level_features
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.state import FeatureMeasurement
 from spherical_vpc_ros.core.types import FloatArray
@@ -52,14 +52,10 @@ class MocapSensor:
 
 def body_bearing(truth: PlantState, object_ned: FloatArray) -> FloatArray:
     """Line of sight to the object in body FRD (unit vector)."""
-    cr, sr = math.cos(truth.roll), math.sin(truth.roll)
-    cp, sp = math.cos(truth.pitch), math.sin(truth.pitch)
     cy, sy = math.cos(truth.yaw), math.sin(truth.yaw)
-    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
     los = object_ned - truth.position
-    body = (rz @ ry @ rx).T @ los
+    level = np.array([cy * los[0] + sy * los[1], -sy * los[0] + cy * los[1], los[2]])
+    body = level_from_body(truth.roll, truth.pitch).T @ level  # R_world_body = Rz Ry Rx
     return body / np.linalg.norm(body)
 
 

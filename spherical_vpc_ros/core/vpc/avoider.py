@@ -28,6 +28,7 @@ from enum import Enum
 import numpy as np
 
 from spherical_vpc_ros.core.angles import angle_diff, wrap_to_pi
+from spherical_vpc_ros.core.sphere import reduced_feature_rates
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
 from spherical_vpc_ros.core.vpc.solver import SolveResult, VpcSolver
@@ -271,16 +272,14 @@ class VpcAvoider:
             return
         dt = max(0.0, state.time_s - self._last_time)
         m = self.settings.model
-        sigma, gamma = self._predicted
-        sigma_dot = (
-            -math.cos(sigma) * math.cos(gamma) * m.forward_speed_mps
-            + math.sin(sigma) * state.v_down
-        ) / m.reference_range_m
-        gamma_dot = (
-            math.sin(gamma)
-            * m.forward_speed_mps
-            / (m.reference_range_m * max(math.sin(sigma), 1e-3))
-            - state.yaw_rate
+        sigma, gamma = self._predicted  # valid, then clipped to the σ bounds: off the poles
+        sigma_dot, gamma_dot = reduced_feature_rates(
+            sigma,
+            gamma,
+            v_x=m.forward_speed_mps,
+            v_z=state.v_down,
+            omega_z=state.yaw_rate,
+            range_m=m.reference_range_m,
         )
         b = self.settings.bounds
         self._predicted = np.array(
