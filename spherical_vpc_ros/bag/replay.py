@@ -35,28 +35,15 @@ from spherical_vpc_ros.core.vpc.settings import VpcSettings
 FEATURE_TOPICS = ("/sim/virtual_feature", "/camera/feature")
 
 
-def _flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            out.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
 def settings_from_files(files: list[Path]) -> VpcSettings:
     """VPC settings from vpc_avoider parameter files (later files override earlier ones)."""
-    values: dict[str, Any] = {}
+    sections: dict[str, dict[str, Any]] = {}
     for path in files:
-        data = yaml.safe_load(path.read_text())
-        values.update(_flatten(data["vpc_avoider"]["ros__parameters"]))
-    nested: dict[str, dict[str, Any]] = {}
-    for key, value in values.items():
-        if "." in key:
-            section, _, name = key.partition(".")
-            nested.setdefault(section, {})[name] = value
-    return VpcSettings.from_dict(nested)
+        parameters = yaml.safe_load(path.read_text())["vpc_avoider"]["ros__parameters"]
+        for section, values in parameters.items():
+            if isinstance(values, dict):  # the VPC sections; node-level values are skipped
+                sections.setdefault(section, {}).update(values)
+    return VpcSettings.from_dict(sections)
 
 
 def feature_topic_used(bag: Path) -> str:

@@ -9,7 +9,7 @@ can act on, when the core's own validation (or a cross-field check) rejects the 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -129,9 +129,15 @@ Doc = tuple[str, str, float | None, float | None]  # unit, description, minimum,
 
 
 def dataclass_specs(
-    instance: Any, docs: dict[str, Doc], *, prefix: str = "", skip: tuple[str, ...] = ()
+    instance: Any,
+    docs: dict[str, Doc],
+    *,
+    prefix: str = "",
+    skip: tuple[str, ...] = (),
+    read_only: Collection[str] = (),
 ) -> list[ParamSpec]:
-    """One :class:`ParamSpec` per field of a settings dataclass, documented by ``docs``."""
+    """One :class:`ParamSpec` per field of a settings dataclass, documented by ``docs``
+    (keyed by field name); ``read_only`` holds full (prefixed) parameter names."""
     from dataclasses import fields
 
     specs = []
@@ -139,7 +145,10 @@ def dataclass_specs(
         if f.name in skip:
             continue
         unit, text, lo, hi = docs[f.name]
-        specs.append(ParamSpec(f"{prefix}{f.name}", getattr(instance, f.name), text, unit, lo, hi))
+        name = f"{prefix}{f.name}"
+        specs.append(
+            ParamSpec(name, getattr(instance, f.name), text, unit, lo, hi, name in read_only)
+        )
     return specs
 
 

@@ -12,7 +12,7 @@ from typing import Any
 
 from spherical_vpc_ros.core.errors import ConfigError
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
-from spherical_vpc_ros.nodes.params import ParamSpec, nested
+from spherical_vpc_ros.nodes.params import ParamSpec, dataclass_specs, nested
 
 PI = math.pi
 #: name → (unit, description, minimum, maximum)
@@ -106,32 +106,16 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
 READ_ONLY = {"solver.horizon", "solver.sample_time_s", "solver.rk4_substeps"}
 
 
-def _ros_default(value: Any) -> Any:
-    if isinstance(value, float) and math.isinf(value):
-        return value  # YAML .inf / -.inf
-    return value
-
-
 def vpc_parameter_specs(defaults: VpcSettings | None = None) -> list[ParamSpec]:
-    """One :class:`ParamSpec` per settings field, defaults from ``defaults``."""
+    """One :class:`ParamSpec` per settings field (``<section>.<field>``), from ``defaults``."""
     defaults = defaults or VpcSettings()
-    specs = []
+    specs: list[ParamSpec] = []
     for section in fields(defaults):
-        part = getattr(defaults, section.name)
-        for f in fields(part):
-            name = f"{section.name}.{f.name}"
-            unit, text, lo, hi = DOCS[name]
-            specs.append(
-                ParamSpec(
-                    name,
-                    _ros_default(getattr(part, f.name)),
-                    text,
-                    unit,
-                    lo,
-                    hi,
-                    name in READ_ONLY,
-                )
-            )
+        prefix = f"{section.name}."
+        docs = {name[len(prefix) :]: doc for name, doc in DOCS.items() if name.startswith(prefix)}
+        specs += dataclass_specs(
+            getattr(defaults, section.name), docs, prefix=prefix, read_only=READ_ONLY
+        )
     return specs
 
 
