@@ -59,3 +59,15 @@ def spin_until(
         if condition():
             return True
     return False
+
+
+def wait_for_subscribers(node, publishers: list, timeout: float = 20.0) -> bool:
+    """Spin until every publisher in ``publishers`` is matched by at least one subscription.
+
+    A test that feeds several topics into one node waits for this first: DDS discovery
+    matches each topic on its own, so without it the first inputs can reach the node in
+    any order (e.g. setpoints before any state), and what it answers depends on that race.
+    """
+    return spin_until(
+        node, lambda: all(p.get_subscription_count() > 0 for p in publishers), timeout
+    )

@@ -17,7 +17,7 @@ from geometry_msgs.msg import (
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
-from ros_helpers import spin_until, start_node, stop_node
+from ros_helpers import spin_until, start_node, stop_node, wait_for_subscribers
 from sensor_msgs.msg import CameraInfo, Image, Imu, JointState
 from std_msgs.msg import String
 
@@ -82,6 +82,7 @@ def test_vpc_avoider_node(ros_node, node_process):
     modes = Inbox(ros_node, String, "vpc/mode", LATCHED_QOS)
     state_pub = ros_node.create_publisher(Odometry, "state", SENSOR_PUB_QOS)
     feature_pub = ros_node.create_publisher(Vector3Stamped, "feature", COMMAND_QOS)
+    assert wait_for_subscribers(ros_node, [state_pub, feature_pub])
     # No state yet: the safe hold.
     assert spin_until(
         ros_node, lambda: any(m.data == "hold_no_state" for m in modes.messages), 30
@@ -155,6 +156,7 @@ def test_sphere_projector_node(ros_node, node_process):
     info_pub = ros_node.create_publisher(CameraInfo, "camera_info", SENSOR_PUB_QOS)
     imu_pub = ros_node.create_publisher(Imu, "imu", SENSOR_PUB_QOS)
     det_pub = ros_node.create_publisher(PointStamped, "detection", COMMAND_QOS)
+    assert wait_for_subscribers(ros_node, [info_pub, imu_pub, det_pub])
     camera = CameraModel(
         640,
         480,
@@ -192,6 +194,7 @@ def test_feature_detector_node(ros_node, node_process):
     process = node_process("spherical_vpc_ros.nodes.feature_detector")
     detections = Inbox(ros_node, PointStamped, "detection")
     image_pub = ros_node.create_publisher(Image, "image", SENSOR_PUB_QOS)
+    assert wait_for_subscribers(ros_node, [image_pub])
     renderer = SkyRenderer(SkySettings(horizon_fraction=None), seed=2)
     frame = {"k": 0}
     truth = (300.4, 180.6)
@@ -218,6 +221,7 @@ def test_state_estimator_node(ros_node, node_process):
     node_process("spherical_vpc_ros.nodes.state_estimator")
     states = Inbox(ros_node, Odometry, "state", SENSOR_PUB_QOS)
     pose_pub = ros_node.create_publisher(PoseStamped, "mocap/pose", SENSOR_PUB_QOS)
+    assert wait_for_subscribers(ros_node, [pose_pub])
     clock = {"t": 100.0}
 
     def feed(bad=False):
@@ -244,6 +248,7 @@ def test_lateral_controller_node(ros_node, node_process):
     state_pub = ros_node.create_publisher(Odometry, "state", SENSOR_PUB_QOS)
     thrust_pub = ros_node.create_publisher(WrenchStamped, "vpc/thrust", COMMAND_QOS)
     setpoint_pub = ros_node.create_publisher(TwistStamped, "vpc/setpoint", COMMAND_QOS)
+    assert wait_for_subscribers(ros_node, [state_pub, thrust_pub, setpoint_pub])
 
     def feed(with_state=True):
         t = ros_node.get_clock().now().nanoseconds * 1e-9
@@ -266,7 +271,18 @@ def test_lateral_controller_node(ros_node, node_process):
         setpoint.twist.angular.z = 0.2
         setpoint_pub.publish(setpoint)
 
-    assert spin_until(ros_node, lambda: len(commands.messages) >= 5, 20, step=feed)
+    def last_command() -> dict[str, float]:
+        last = commands.messages[-1]
+        return dict(zip(last.name, last.position, strict=True))
+
+    # Even with every topic matched, the first setpoint can still beat the first state
+    # (separate topics): such a command is the level hold. Wait for the LQRI's answer.
+    assert spin_until(
+        ros_node,
+        lambda: len(commands.messages) >= 5 and last_command()["pitch_rad"] != 0.0,
+        20,
+        step=feed,
+    ), "the LQRI never answered a setpoint with fresh state and thrust"
     c = dict(zip(commands.messages[-1].name, commands.messages[-1].position, strict=True))
     assert set(c) == {"thrust_n", "yaw_rate_radps", "pitch_rad", "roll_rad"}
     assert c["pitch_rad"] < 0 and c["yaw_rate_radps"] == pytest.approx(-0.2)
