@@ -59,5 +59,7 @@ record:
     /vpc/solve_time_ms: std_msgs/msg/Float64
     /vpc/input_stamp: std_msgs/msg/Header
     /vpc/predicted_path: nav_msgs/msg/Path
+    /vpc/markers: visualization_msgs/msg/MarkerArray
+    /sim/markers: visualization_msgs/msg/MarkerArray
     /autopilot/command: sensor_msgs/msg/JointState
     /diagnostics: diagnostic_msgs/msg/DiagnosticArray

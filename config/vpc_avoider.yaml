@@ -7,6 +7,12 @@ vpc_avoider:
     control_trigger: "timer"
     # frame of the published setpoints
     frame_id: "base_stabilized"
+    # drawn length of the bearing arrows (the range is unknown) [m] (range 0.01 … 100)
+    marker_bearing_length_m: 2.0
+    # markers not refreshed for this long vanish [s] (range 0.01 … 60)
+    marker_lifetime_s: 0.5
+    # publish vpc/markers for RViz
+    publish_markers: true
     # state older than this triggers the safe hold [s] (range 0.01 … 10)
     state_timeout_s: 0.2
     # frame of the predicted path

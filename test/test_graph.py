@@ -86,6 +86,8 @@ def test_bag_opens_with_rosbags_and_counts_match(demo_run):
         "/autopilot/command": 25,
         "/vpc/setpoint": 25,
         "/state": 100,
+        "/sim/markers": 25,
+        "/vpc/markers": 25,
     }
     for topic, rate in expected.items():
         _, n = counts[topic]

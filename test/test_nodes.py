@@ -20,6 +20,7 @@ from rcl_interfaces.srv import SetParameters
 from ros_helpers import spin_until, start_node, stop_node, wait_for_subscribers
 from sensor_msgs.msg import CameraInfo, Image, Imu, JointState
 from std_msgs.msg import String
+from visualization_msgs.msg import Marker, MarkerArray
 
 from spherical_vpc_ros.core.camera import CameraModel, mount_rotation
 from spherical_vpc_ros.core.derotation import pixel_to_level_features
@@ -80,6 +81,7 @@ def test_vpc_avoider_node(ros_node, node_process):
     setpoints = Inbox(ros_node, TwistStamped, "vpc/setpoint")
     thrusts = Inbox(ros_node, WrenchStamped, "vpc/thrust")
     modes = Inbox(ros_node, String, "vpc/mode", LATCHED_QOS)
+    marker_arrays = Inbox(ros_node, MarkerArray, "vpc/markers")
     state_pub = ros_node.create_publisher(Odometry, "state", SENSOR_PUB_QOS)
     feature_pub = ros_node.create_publisher(Vector3Stamped, "feature", COMMAND_QOS)
     assert wait_for_subscribers(ros_node, [state_pub, feature_pub])
@@ -118,6 +120,21 @@ def test_vpc_avoider_node(ros_node, node_process):
     # The object is on the right: the spiral starts by turning left (positive ENU yaw rate).
     assert setpoints.messages[-1].twist.angular.z > 0
     assert setpoints.messages[-1].twist.linear.x == pytest.approx(0.2)
+    # RViz markers in odom (ENU): the bearing arrow from the aircraft along the feature,
+    # the reference bearing and the predicted path starting at the aircraft.
+    drawn = {m.ns: m for m in marker_arrays.messages[-1].markers}
+    assert set(drawn) == {"object_bearing", "reference_bearing", "predicted_path"}
+    bearing = drawn["object_bearing"]
+    assert bearing.type == Marker.ARROW and bearing.header.frame_id == "odom"
+    start, tip = (np.array([p.x, p.y, p.z]) for p in bearing.points)
+    sigma, gamma = math.radians(75), math.radians(8)  # heading north: NED (n, e, d) → ENU
+    s_sin = math.sin(sigma)
+    along = [s_sin * math.sin(gamma), s_sin * math.cos(gamma), -math.cos(sigma)]
+    assert start == pytest.approx([0.0, 0.0, 1.0], abs=1e-9)
+    assert tip - start == pytest.approx(2.0 * np.array(along), abs=1e-9)
+    path = drawn["predicted_path"]
+    assert path.type == Marker.LINE_STRIP and len(path.points) == 11
+    assert path.points[-1].y > 0.05  # 0.4 s north at 0.2 m/s, turning
     # A NaN feature is rejected and counted; the node keeps publishing.
     spin_until(ros_node, lambda: False, 0.5, step=lambda: feed(bad=True))
     count = len(setpoints.messages)

@@ -14,8 +14,10 @@ Subscribes ``autopilot/command`` (sensor_msgs/JointState û) and ``vpc/mode``
 rate), ``camera/image`` (sensor_msgs/Image mono8 from the synthetic sky renderer) and
 ``camera/camera_info`` at the camera rate, ``sim/virtual_feature``
 (geometry_msgs/Vector3Stamped, the paper's virtual point, de-rotated, with noise and delay),
-``sim/object`` (geometry_msgs/PointStamped, ENU truth), ``sim/truth`` (nav_msgs/Odometry)
-and ``sim/done`` (std_msgs/Bool, latched) when the scenario is over.
+``sim/object`` (geometry_msgs/PointStamped, ENU truth), ``sim/markers``
+(visualization_msgs/MarkerArray: the object and its safety sphere, known only here),
+``sim/truth`` (nav_msgs/Odometry) and ``sim/done`` (std_msgs/Bool, latched) when the
+scenario is over.
 """
 
 from __future__ import annotations
@@ -30,9 +32,11 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, Imu, JointState
 from std_msgs.msg import Bool, String
+from visualization_msgs.msg import MarkerArray
 
 from spherical_vpc_ros.core.frames import ned_to_enu
 from spherical_vpc_ros.core.state import AircraftState
+from spherical_vpc_ros.nodes import markers
 from spherical_vpc_ros.nodes.common import COMMAND_QOS, LATCHED_QOS, SENSOR_PUB_QOS, spin_node
 from spherical_vpc_ros.nodes.conversions import (
     array_to_image,
@@ -123,6 +127,7 @@ class SimNode(Node):
             "info": self.create_publisher(CameraInfo, "camera/camera_info", SENSOR_PUB_QOS),
             "feature": self.create_publisher(Vector3Stamped, "sim/virtual_feature", COMMAND_QOS),
             "object": self.create_publisher(PointStamped, "sim/object", COMMAND_QOS),
+            "markers": self.create_publisher(MarkerArray, "sim/markers", COMMAND_QOS),
             "truth": self.create_publisher(Odometry, "sim/truth", COMMAND_QOS),
             "done": self.create_publisher(Bool, "sim/done", LATCHED_QOS),
         }
@@ -212,6 +217,7 @@ class SimNode(Node):
             float(v) for v in ned_to_enu(self.world.object_position())
         )
         self._pubs["object"].publish(obj)
+        self._pubs["markers"].publish(self._object_markers(stamp, frame))
         if self._started_at is not None:
             self.world.capture_feature(sample.roll, sample.pitch)
             feature = self.world.ready_feature()
@@ -223,6 +229,32 @@ class SimNode(Node):
                 self._pubs["feature"].publish(msg)
         if self._values["publish_images"]:
             self._publish_image(stamp)
+
+    def _object_markers(self, stamp: TimeMsg, frame: str) -> MarkerArray:
+        center, o = self.world.object_position(), self.scenario.object
+        lifetime = 2.0 / self.scenario.sensor.rate_hz
+        return MarkerArray(
+            markers=[
+                markers.sphere(
+                    "safety_sphere",
+                    center,
+                    2.0 * o.safety_radius_m,
+                    stamp,
+                    frame,
+                    markers.SAFETY_RGBA,
+                    lifetime,
+                ),
+                markers.sphere(
+                    "object",
+                    center,
+                    max(o.size_m, 0.05),  # drawn at least 5 cm wide so that it shows
+                    stamp,
+                    frame,
+                    markers.OBJECT_RGBA,
+                    lifetime,
+                ),
+            ]
+        )
 
     def _publish_image(self, stamp: TimeMsg) -> None:
         truth = self.world.truth

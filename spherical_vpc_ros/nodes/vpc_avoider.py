@@ -13,8 +13,13 @@ Publishes (each control period Ts, on the node's clock — sim time when ``use_s
     ``vpc/mode`` (std_msgs/String, latched): cruise | avoid | hold | resume.
     ``vpc/input_stamp`` (std_msgs/Header): stamp of the image whose feature the command used
     (for end-to-end latency).
-    ``vpc/predicted_path`` (nav_msgs/Path): predicted headings over the horizon (poses at
-    the current position, orientation = predicted yaw; the VPC predicts no positions).
+    ``vpc/predicted_path`` (nav_msgs/Path, ``world_frame_id``): the predicted flight over the
+    horizon, dead-reckoned from the predicted headings and vertical speeds at the forward
+    speed (the VPC state holds no position); orientation = predicted yaw.
+    ``vpc/markers`` (visualization_msgs/MarkerArray, ``world_frame_id``): the measured
+    object bearing (arrow, ``marker_bearing_length_m`` long: the range is unknown; orange
+    while predicted through a dropout), the reference bearing s* while avoiding (green),
+    and the predicted path (blue line strip); each expires after ``marker_lifetime_s``.
     ``/diagnostics`` (diagnostic_msgs/DiagnosticArray), 1 Hz.
 Stale state (older than ``state_timeout_s``) or none: a safe hold command (hover thrust, zero
 yaw rate, zero speed references), counted and reported in diagnostics.
@@ -32,11 +37,15 @@ from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchS
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from std_msgs.msg import Float64, Header, String
+from visualization_msgs.msg import Marker, MarkerArray
 
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.frames import enu_quaternion_from_euler_ned
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
+from spherical_vpc_ros.core.types import FloatArray
 from spherical_vpc_ros.core.vpc.avoider import AvoiderOutput, VpcAvoider
+from spherical_vpc_ros.core.vpc.prediction import level_bearing_to_world, predicted_positions
+from spherical_vpc_ros.nodes import markers
 from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     LATCHED_QOS,
@@ -62,6 +71,18 @@ NODE_SPECS = [
     ),
     ParamSpec("frame_id", "base_stabilized", "frame of the published setpoints"),
     ParamSpec("world_frame_id", "odom", "frame of the predicted path"),
+    ParamSpec("publish_markers", True, "publish vpc/markers for RViz"),
+    ParamSpec(
+        "marker_bearing_length_m",
+        2.0,
+        "drawn length of the bearing arrows (the range is unknown)",
+        "m",
+        0.01,
+        100.0,
+    ),
+    ParamSpec(
+        "marker_lifetime_s", 0.5, "markers not refreshed for this long vanish", "s", 0.01, 60.0
+    ),
     ParamSpec(
         "control_trigger",
         "timer",
@@ -108,6 +129,7 @@ class VpcAvoiderNode(Node):
         self._cost = self.create_publisher(Float64, "vpc/cost", COMMAND_QOS)
         self._mode = self.create_publisher(String, "vpc/mode", LATCHED_QOS)
         self._path = self.create_publisher(Path, "vpc/predicted_path", COMMAND_QOS)
+        self._markers = self.create_publisher(MarkerArray, "vpc/markers", COMMAND_QOS)
         self._input_stamp = self.create_publisher(Header, "vpc/input_stamp", COMMAND_QOS)
         self._solve_time = self.create_publisher(Float64, "vpc/solve_time_ms", COMMAND_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
@@ -224,23 +246,68 @@ class VpcAvoiderNode(Node):
         self._publish_mode(out.mode.value)
         for event in out.events:
             self.get_logger().info(f"t = {out.time_s:.2f} s: {event}")
+        positions = None
         if out.solve is not None and len(out.solve.states):
-            path = Path()
-            path.header.stamp = seconds_to_stamp(out.time_s)
-            path.header.frame_id = str(self._node_values["world_frame_id"])
-            for k, x in enumerate(out.solve.states):
-                pose = PoseStamped()
-                pose.header.stamp = seconds_to_stamp(
-                    out.time_s + k * self.settings.solver.sample_time_s
+            positions = predicted_positions(
+                state.position_ned,
+                out.solve.states,
+                out.forward_speed_ref,
+                self.settings.solver.sample_time_s,
+                out.lateral_speed_ref,
+            )
+            self._path.publish(self._predicted_path(out, positions))
+        if self._node_values["publish_markers"]:
+            self._markers.publish(self._marker_array(out, state, positions))
+
+    def _predicted_path(self, out: AvoiderOutput, positions: FloatArray) -> Path:
+        assert out.solve is not None
+        path = Path()
+        path.header.stamp = seconds_to_stamp(out.time_s)
+        path.header.frame_id = str(self._node_values["world_frame_id"])
+        for k, (x, position) in enumerate(zip(out.solve.states, positions, strict=True)):
+            pose = PoseStamped()
+            pose.header.stamp = seconds_to_stamp(
+                out.time_s + k * self.settings.solver.sample_time_s
+            )
+            pose.header.frame_id = path.header.frame_id
+            n, e, d = (float(v) for v in position)
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = e, n, -d
+            q = enu_quaternion_from_euler_ned(0.0, 0.0, float(x[0]))
+            o = pose.pose.orientation
+            o.x, o.y, o.z, o.w = (float(v) for v in q)
+            path.poses.append(pose)
+        return path
+
+    def _marker_array(
+        self, out: AvoiderOutput, state: AircraftState, positions: FloatArray | None
+    ) -> MarkerArray:
+        stamp = seconds_to_stamp(out.time_s)
+        frame = str(self._node_values["world_frame_id"])
+        lifetime = float(self._node_values["marker_lifetime_s"])
+        length = float(self._node_values["marker_bearing_length_m"])
+        start = state.position_ned
+        items: list[Marker] = []
+        feature = self._feature
+        if feature is not None and out.time_s - feature.time_s <= lifetime:
+            tip = start + length * level_bearing_to_world(feature.sigma, feature.gamma, state.yaw)
+            predicted = out.feature_predicted
+            rgba = markers.PREDICTED_BEARING_RGBA if predicted else markers.BEARING_RGBA
+            items.append(markers.arrow("object_bearing", start, tip, stamp, frame, rgba, lifetime))
+        if out.reference is not None:
+            sigma_ref, gamma_ref = float(out.reference[3]), float(out.reference[4])
+            tip = start + length * level_bearing_to_world(sigma_ref, gamma_ref, state.yaw)
+            items.append(
+                markers.arrow(
+                    "reference_bearing", start, tip, stamp, frame, markers.REFERENCE_RGBA, lifetime
                 )
-                pose.header.frame_id = path.header.frame_id
-                e, n, d = state.position_ned[1], state.position_ned[0], state.position_ned[2]
-                pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = e, n, -d
-                q = enu_quaternion_from_euler_ned(0.0, 0.0, float(x[0]))
-                o = pose.pose.orientation
-                o.x, o.y, o.z, o.w = (float(v) for v in q)
-                path.poses.append(pose)
-            self._path.publish(path)
+            )
+        if positions is not None:
+            items.append(
+                markers.line_strip(
+                    "predicted_path", positions, stamp, frame, markers.PATH_RGBA, lifetime
+                )
+            )
+        return MarkerArray(markers=items)
 
     def _publish_diagnostics(self) -> None:
         solver = self.avoider.solver.counters
