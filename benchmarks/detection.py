@@ -20,6 +20,7 @@ from spherical_vpc_ros.sim.detection_eval import (
     FPS,
     evaluate_cell,
     false_alarm_rate,
+    paced_frame_ms,
     soc_curve,
     throughput_fps,
 )
@@ -100,6 +101,12 @@ def main() -> None:
     }
     for name, value in fps.items():
         print(f"throughput {name}: {value:.0f} fps on one core ({1e3 / value:.2f} ms/frame)")
+    for w, h in ((640, 480), (1280, 720)):
+        median, p95 = paced_frame_ms(settings, w, h)
+        print(
+            f"paced at 30 fps {w}x{h}: median {median:.2f} ms, p95 {p95:.2f} ms per frame "
+            "(cold caches after each idle gap; this is what the ROS graph sees)"
+        )
     print(" ".join(f"fps_{name}={value:.1f}" for name, value in fps.items()))
 
 

@@ -5,6 +5,8 @@ feature_detector:
   ros__parameters:
     # sky mask image (nonzero = sky); empty: whole image
     mask_file: ""
+    # OpenCV worker threads (1 is fastest at camera resolutions on a small computer shared with other nodes; 0 = OpenCV's default) (range 0 … 64)
+    opencv_threads: 1
     # publish the HMM score map as mono8
     publish_debug_image: false
     detector:

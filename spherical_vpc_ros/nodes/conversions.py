@@ -8,7 +8,7 @@ conversion goes through :mod:`spherical_vpc_ros.core.frames`.
 from __future__ import annotations
 
 import math
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
@@ -143,10 +143,7 @@ def image_to_array(msg: Image) -> np.ndarray:
             f"image {msg.width}×{msg.height} step {msg.step} inconsistent with "
             f"{len(msg.data)} bytes"
         )
-    buffer = np.frombuffer(
-        bytes(msg.data) if not isinstance(msg.data, (bytes, memoryview)) else msg.data,
-        dtype=np.uint8,
-    )
+    buffer = np.frombuffer(msg.data, dtype=np.uint8)  # a view: array.array, bytes or ndarray
     rows = buffer[: msg.step * msg.height].reshape(msg.height, msg.step)[:, :row_bytes]
     array = rows.view(dtype)
     if msg.is_bigendian != (np.little_endian is False) and itemsize > 1:
@@ -156,6 +153,29 @@ def image_to_array(msg: Image) -> np.ndarray:
         if channels > 1
         else array.reshape(msg.height, msg.width)
     )
+
+
+_TYPESTORE: Any = None
+
+
+def image_from_cdr(serialized: bytes) -> Any:
+    """A serialized sensor_msgs/Image (CDR, what a ``raw=True`` subscription delivers) →
+    an object with the Image fields whose ``data`` is a numpy view of the pixels.
+
+    rclpy's own deserialization copies the pixels into an ``array.array``; rosbags' CDR
+    reader does not, which saves about 1 ms per 1280×720 frame on this machine
+    (``benchmarks/graph_latency.py``). Raises :class:`ValueError` for a malformed message.
+    """
+    global _TYPESTORE
+    if _TYPESTORE is None:
+        from rosbags.typesys import Stores, get_typestore
+
+        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+    try:
+        return _TYPESTORE.deserialize_cdr(serialized, "sensor_msgs/msg/Image")
+    except Exception as error:  # rosbags raises struct/index/unicode errors on bad bytes
+        reason = f"{type(error).__name__}: {error}"
+        raise ValueError(f"malformed sensor_msgs/Image ({reason})") from None
 
 
 def array_to_image(array: np.ndarray, encoding: str, stamp: TimeMsg, frame_id: str) -> Image:

@@ -15,6 +15,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
@@ -28,7 +29,12 @@ from spherical_vpc_ros.nodes.common import (
     diagnostic_array,
     spin_node,
 )
-from spherical_vpc_ros.nodes.conversions import array_to_image, image_to_array, stamp_to_seconds
+from spherical_vpc_ros.nodes.conversions import (
+    array_to_image,
+    image_from_cdr,
+    image_to_array,
+    stamp_to_seconds,
+)
 from spherical_vpc_ros.nodes.params import (
     Doc,
     ParamSpec,
@@ -61,6 +67,15 @@ DOCS: dict[str, Doc] = {
     "mono16_shift": ("bits", "mono16 → 8 bit right shift", 0, 8),
 }
 NODE_SPECS = [
+    ParamSpec(
+        "opencv_threads",
+        1,
+        "OpenCV worker threads (1 is fastest at camera resolutions on a small computer "
+        "shared with other nodes; 0 = OpenCV's default)",
+        "",
+        0,
+        64,
+    ),
     ParamSpec("publish_debug_image", False, "publish the HMM score map as mono8"),
     ParamSpec("mask_file", "", "sky mask image (nonzero = sky); empty: whole image"),
 ]
@@ -81,12 +96,14 @@ class FeatureDetectorNode(Node):
             self, detector_specs(), DetectorSettings, "detector.", self._apply
         )
         self.detector = PointDetector(settings)
-        install_validator(self, NODE_SPECS, lambda _v: None, self._options.update)
+        self._set_threads(self._options)
+        install_validator(self, NODE_SPECS, lambda _v: None, self._set_threads)
         self._mask = self._load_mask(str(self._options["mask_file"]))
         self._detection = self.create_publisher(PointStamped, "detection", COMMAND_QOS)
         self._debug = self.create_publisher(Image, "detection/debug_image", SENSOR_PUB_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
-        self.create_subscription(Image, "image", self._on_image, SENSOR_QOS)
+        # Raw: the pixels are decoded without a copy (see conversions.image_from_cdr).
+        self.create_subscription(Image, "image", self._on_image, SENSOR_QOS, raw=True)
         self.create_timer(1.0, self._publish_diagnostics)
         self._last_ms = float("nan")
         self._published = 0
@@ -103,10 +120,16 @@ class FeatureDetectorNode(Node):
     def _apply(self, settings: DetectorSettings) -> None:
         self.detector = PointDetector(settings)
 
-    def _on_image(self, msg: Image) -> None:
-        stamp = msg.header.stamp
-        t = stamp_to_seconds(stamp)
+    def _set_threads(self, options: dict[str, Any]) -> None:
+        self._options.update(options)
+        threads = int(self._options["opencv_threads"])
+        cv2.setNumThreads(threads if threads > 0 else -1)  # -1: OpenCV's default pool
+
+    def _on_image(self, serialized: bytes) -> None:
         try:
+            msg = image_from_cdr(serialized)
+            stamp = TimeMsg(sec=int(msg.header.stamp.sec), nanosec=int(msg.header.stamp.nanosec))
+            t = stamp_to_seconds(stamp)
             array = image_to_array(msg)
         except ValueError as error:
             self.detector.counters.rejected += 1
@@ -125,7 +148,7 @@ class FeatureDetectorNode(Node):
         if result.detections:
             d = result.detections[0]
             out = PointStamped()
-            out.header = msg.header
+            out.header.stamp, out.header.frame_id = stamp, str(msg.header.frame_id)
             out.point.x, out.point.y, out.point.z = d.u, d.v, d.score
             self._detection.publish(out)
             self._published += 1
@@ -134,7 +157,7 @@ class FeatureDetectorNode(Node):
             score = self.detector.last_score_map
             scaled = np.clip(score * (255.0 / max(1e-6, float(score.max()))), 0, 255)
             self._debug.publish(
-                array_to_image(scaled.astype(np.uint8), "mono8", stamp, msg.header.frame_id)
+                array_to_image(scaled.astype(np.uint8), "mono8", stamp, str(msg.header.frame_id))
             )
 
     def _publish_diagnostics(self) -> None:

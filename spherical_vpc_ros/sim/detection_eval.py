@@ -153,3 +153,35 @@ def throughput_fps(
         return frames / (time.perf_counter() - start)
     finally:
         cv2.setNumThreads(threads)
+
+
+def paced_frame_ms(
+    settings: DetectorSettings,
+    width: int,
+    height: int,
+    *,
+    period_s: float = 1.0 / 30.0,
+    frames: int = 90,
+) -> tuple[float, float]:
+    """Median and p95 processing time (ms, one core) when frames arrive every ``period_s``.
+
+    Back-to-back frames (``throughput_fps``) keep the detector's ~10 MB working set in the
+    caches; at a real camera rate the core idles between frames and each frame starts cold,
+    which on a shared virtual machine can cost more than the computation itself.
+    """
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        renderer = SkyRenderer(replace(SkySettings(), width=width, height=height), seed=0)
+        images = [
+            renderer.render(k, [Target(width / 3 + k, height / 3, 2.5, -15.0)]) for k in range(8)
+        ]
+        detector = PointDetector(settings)
+        times = []
+        for k in range(frames + 5):
+            time.sleep(period_s)  # an idle core, as between camera frames
+            result = detector.process(images[k % 8], "mono8", k / FPS, mask=renderer.sky_mask)
+            times.append(result.processing_time_s * 1e3)
+        return float(np.median(times[5:])), float(np.percentile(times[5:], 95))
+    finally:
+        cv2.setNumThreads(threads)
