@@ -33,6 +33,7 @@ setup(
             f"lateral_controller = {PACKAGE}.nodes.lateral_controller:main",
             f"bag_recorder = {PACKAGE}.nodes.bag_recorder:main",
             f"svpc_sim_node = {PACKAGE}.nodes.sim_node:main",
+            f"svpc_container = {PACKAGE}.nodes.container:main",
             f"svpc_launch = {PACKAGE}.nodes.launcher:main",
             f"svpc_sim = {PACKAGE}.sim.cli:main",
         ],

@@ -66,21 +66,29 @@ NODES = [
 ]
 
 
-def run_resolution(
-    width: int, height: int, seconds: float, logs: Path, *, mocap: bool
-) -> dict[str, float]:
-    """One measurement; with ``mocap`` the 100 Hz mocap → state_estimator stream runs too."""
+def node_commands(*, mocap: bool, composed: bool) -> list[list[str]]:
+    """One command per process: each node alone, or the image path in one container."""
     nodes = NODES if mocap else NODES[:3]
+    if not composed:
+        return [[sys.executable, "-m", module, "--ros-args", *args] for module, args in nodes]
+    chain, rest = nodes[:3], nodes[3:]
+    names = [module.split(".")[-1] for module, _ in chain]
+    args = [a for _, node_args in chain for a in node_args]
+    return [
+        [sys.executable, "-m", "spherical_vpc_ros.nodes.container", *names, "--ros-args", *args],
+        *([sys.executable, "-m", module, "--ros-args", *a] for module, a in rest),
+    ]
+
+
+def run_resolution(
+    width: int, height: int, seconds: float, logs: Path, *, mocap: bool, composed: bool = False
+) -> dict[str, float]:
+    """One measurement; with ``mocap`` the 100 Hz mocap → state_estimator stream runs too;
+    ``composed`` runs detector, projector and avoider in one process (svpc_container)."""
     processes = []
-    for module, args in nodes:
-        with open(logs / f"{module.split('.')[-1]}_{width}.log", "w") as log:
-            processes.append(
-                subprocess.Popen(
-                    [sys.executable, "-m", module, "--ros-args", *args],
-                    stdout=log,
-                    stderr=subprocess.STDOUT,
-                )
-            )
+    for index, command in enumerate(node_commands(mocap=mocap, composed=composed)):
+        with open(logs / f"process{index}_{width}_{composed}.log", "w") as log:
+            processes.append(subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT))
     try:
         rclpy.init()
         node = rclpy.create_node("latency_probe")
@@ -236,17 +244,29 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seconds", type=float, default=15.0)
     args = parser.parse_args()
-    results = {}
+    results: dict[str, dict[str, float]] = {}
+    composed: dict[str, dict[str, float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for width, height in ((640, 480), (1280, 720)):
             r = run_resolution(width, height, args.seconds, Path(tmp), mocap=False)
             results[f"{width}x{height}"] = r
             print(
-                f"latency {width}×{height}: median {r['median_ms']:.2f} ms, p95 "
+                f"latency {width}×{height}, one process per node: median "
+                f"{r['median_ms']:.2f} ms, p95 "
                 f"{r['p95_ms']:.2f} ms over {r['commands']} commands (median image → "
                 f"detection {r['detection_median_ms']:.2f} ms, → feature "
                 f"{r['feature_median_ms']:.2f} ms); images {r['images']} → detections "
                 f"{r['detections']} → features {r['features']}",
+                flush=True,
+            )
+        for width, height in ((640, 480), (1280, 720)):
+            r = run_resolution(width, height, args.seconds, Path(tmp), mocap=False, composed=True)
+            composed[f"{width}x{height}"] = r
+            print(
+                f"latency {width}×{height}, detector + projector + avoider composed in one "
+                f"process (svpc_container): median {r['median_ms']:.2f} ms, p95 "
+                f"{r['p95_ms']:.2f} ms over {r['commands']} commands; images {r['images']} → "
+                f"detections {r['detections']} → features {r['features']}",
                 flush=True,
             )
         for width, height in ((640, 480), (1280, 720)):
@@ -258,7 +278,12 @@ def main() -> None:
                 f"(latency p95 {r['p95_ms']:.2f} ms under this load)",
                 flush=True,
             )
-    print(" ".join(f"latency_p95_ms_{k}={v['p95_ms']:.3f}" for k, v in results.items()))
+    print(
+        " ".join(
+            [f"latency_p95_ms_{k}={v['p95_ms']:.3f}" for k, v in results.items()]
+            + [f"composed_latency_p95_ms_{k}={v['p95_ms']:.3f}" for k, v in composed.items()]
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -21,11 +21,13 @@ def ros_env() -> dict[str, str]:
     return env
 
 
-def start_node(module: str, *ros_args: str, log: Path) -> subprocess.Popen:
-    """Start ``python -m module --ros-args …`` in its own process, output to ``log``."""
+def start_node(
+    module: str, *ros_args: str, log: Path, program_args: tuple[str, ...] = ()
+) -> subprocess.Popen:
+    """Start ``python -m module [program_args] --ros-args …`` in its own process."""
     handle = open(log, "w", encoding="utf-8")  # noqa: SIM115 (closed with the process)
     return subprocess.Popen(
-        [sys.executable, "-m", module, "--ros-args", *ros_args],
+        [sys.executable, "-m", module, *program_args, "--ros-args", *ros_args],
         env=ros_env(),
         stdout=handle,
         stderr=subprocess.STDOUT,

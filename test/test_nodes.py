@@ -4,6 +4,7 @@ bad or stale inputs (the node keeps running and counts them)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -63,8 +64,9 @@ def _set_parameter(node, target: str, name: str, value: ParameterValue):
 def node_process(tmp_path):
     processes = []
 
-    def start(module, *args):
-        process = start_node(module, *args, log=tmp_path / f"{module.split('.')[-1]}.log")
+    def start(module, *args, program_args=()):
+        log = tmp_path / f"{module.split('.')[-1]}.log"
+        process = start_node(module, *args, log=log, program_args=program_args)
         processes.append(process)
         return process
 
@@ -215,12 +217,14 @@ def test_feature_detector_node(ros_node, node_process):
     renderer = SkyRenderer(SkySettings(horizon_fraction=None), seed=2)
     frame = {"k": 0}
     truth = (300.4, 180.6)
+    sent: set[tuple[int, int]] = set()
 
     def feed(bad=False):
         k = frame["k"]
         frame["k"] += 1
         image = renderer.render(k, [Target(truth[0], truth[1], 3.0, -20.0)])
         msg = array_to_image(image, "mono8", seconds_to_stamp(k / 30.0), "camera")
+        sent.add((msg.header.stamp.sec, msg.header.stamp.nanosec))
         if bad:
             msg.step = 10  # inconsistent with the width
         image_pub.publish(msg)
@@ -228,6 +232,9 @@ def test_feature_detector_node(ros_node, node_process):
     assert spin_until(ros_node, lambda: len(detections.messages) >= 5, 30, step=feed)
     d = detections.messages[-1].point
     assert math.hypot(d.x - truth[0], d.y - truth[1]) < 1.0
+    header = detections.messages[-1].header  # the image's own stamp and frame
+    assert header.frame_id == "camera"
+    assert (header.stamp.sec, header.stamp.nanosec) in sent
     spin_until(ros_node, lambda: False, 0.3, step=lambda: feed(bad=True))
     count = len(detections.messages)
     assert spin_until(ros_node, lambda: len(detections.messages) > count + 2, 10, step=feed)
@@ -308,3 +315,51 @@ def test_lateral_controller_node(ros_node, node_process):
     spin_until(ros_node, lambda: False, 0.6, step=lambda: feed(with_state=False))
     c = dict(zip(commands.messages[-1].name, commands.messages[-1].position, strict=True))
     assert c["pitch_rad"] == 0.0 and c["thrust_n"] == pytest.approx(0.71 * 9.81)
+
+
+def test_container_composes_nodes_with_node_specific_remaps(ros_node, node_process):
+    """svpc_container: detector and projector in one process; a remap for one node only."""
+    node_process(
+        "spherical_vpc_ros.nodes.container",
+        "-r",
+        "sphere_projector:feature:=/composed/feature",
+        program_args=("feature_detector", "sphere_projector"),
+    )
+    features = Inbox(ros_node, Vector3Stamped, "/composed/feature")
+    image_pub = ros_node.create_publisher(Image, "image", SENSOR_PUB_QOS)
+    info_pub = ros_node.create_publisher(CameraInfo, "camera_info", SENSOR_PUB_QOS)
+    imu_pub = ros_node.create_publisher(Imu, "imu", SENSOR_PUB_QOS)
+    assert wait_for_subscribers(ros_node, [image_pub, info_pub, imu_pub])
+    camera = CameraModel.pinhole(640, 480, math.radians(90), R_body_cam=mount_rotation(0.0))
+    renderer = SkyRenderer(SkySettings(horizon_fraction=None), seed=4)
+    truth = (400.3, 200.7)
+    frame = {"k": 0}
+
+    def feed():
+        k = frame["k"]
+        frame["k"] += 1
+        stamp = seconds_to_stamp(50.0 + k / 30.0)
+        info_pub.publish(camera_info_from_model(camera, stamp, "camera_optical_frame"))
+        imu_pub.publish(imu_from_attitude(0.0, 0.0, 0.0, stamp, "base_link"))
+        image = renderer.render(k, [Target(truth[0], truth[1], 3.0, -20.0)])
+        image_pub.publish(array_to_image(image, "mono8", stamp, "camera_optical_frame"))
+
+    assert spin_until(ros_node, lambda: len(features.messages) >= 3, 30, step=feed)
+    got = feature_from_msg(features.messages[-1])
+    mounted = replace(camera, R_body_cam=mount_rotation(3 * math.pi / 4))  # projector default
+    expected = pixel_to_level_features(mounted, [list(truth)], 0.0, 0.0)[0]
+    assert got.sigma == pytest.approx(expected[0], abs=2e-3)  # ≈ 0.5 px of 320 px focal
+    assert got.gamma == pytest.approx(expected[1], abs=2e-3)
+
+
+def test_container_refuses_unknown_nodes():
+    import subprocess
+    import sys
+
+    result = subprocess.run(
+        [sys.executable, "-m", "spherical_vpc_ros.nodes.container", "no_such_node"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 2 and "unknown node" in result.stderr

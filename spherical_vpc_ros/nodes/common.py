@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -53,16 +53,27 @@ def diagnostic_array(
 
 def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """The Jazzy main pattern (ros2/demos): init, spin, clean shutdown on SIGINT."""
+    return spin_nodes([factory], args)
+
+
+def spin_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None) -> int:
+    """Several nodes in one process on one single-threaded executor (ROS 2 composition).
+
+    Returns the exit code: 0 on SIGINT, 1 when a node refuses its configuration at start.
+    """
     rclpy.init(args=args)
-    node = None
+    nodes: list[Node] = []
     code = 0
+    executor = SingleThreadedExecutor()
     try:
-        node = factory()
-        rclpy.spin(node)
+        for factory in factories:
+            nodes.append(factory())
+            executor.add_node(nodes[-1])
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as error:
-        if node is None:  # a configuration refused at start: say why, exit non-zero
+        if len(nodes) < len(factories):  # a configuration refused at start: say why
             rclpy.logging.get_logger("spherical_vpc_ros").fatal(f"cannot start: {error}")
             code = 1
         elif rclpy.ok():
@@ -70,7 +81,8 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
         # Otherwise SIGINT had already shut the context down while the executor was taking
         # a message (rclpy raises from the half-torn-down subscription): a clean stop.
     finally:
-        if node is not None:
+        for node in nodes:
             node.destroy_node()
+        executor.shutdown(timeout_sec=0.0)
         rclpy.try_shutdown()
     return code
