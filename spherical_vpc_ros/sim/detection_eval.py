@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 
 import cv2
@@ -128,6 +130,25 @@ def soc_curve(
     return out
 
 
+@contextmanager
+def _one_opencv_thread() -> Iterator[None]:
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        yield
+    finally:
+        cv2.setNumThreads(threads)
+
+
+def _timing_frames(width: int, height: int) -> tuple[list[np.ndarray], np.ndarray]:
+    """Eight rendered frames with a moving target, and the renderer's sky mask."""
+    renderer = SkyRenderer(replace(SkySettings(), width=width, height=height), seed=0)
+    images = [
+        renderer.render(k, [Target(width / 3 + k, height / 3, 2.5, -15.0)]) for k in range(8)
+    ]
+    return images, renderer.sky_mask
+
+
 def throughput_fps(
     settings: DetectorSettings,
     width: int,
@@ -135,15 +156,9 @@ def throughput_fps(
     *,
     frames: int = 150,
 ) -> float:
-    """Frames per second of the full detector (mono8) on one core."""
-    threads = cv2.getNumThreads()
-    cv2.setNumThreads(1)
-    try:
-        renderer = SkyRenderer(replace(SkySettings(), width=width, height=height), seed=0)
-        images = [
-            renderer.render(k, [Target(width / 3 + k, height / 3, 2.5, -15.0)]) for k in range(8)
-        ]
-        mask = renderer.sky_mask
+    """Frames per second of the full detector (mono8) on one core, frames back to back."""
+    with _one_opencv_thread():
+        images, mask = _timing_frames(width, height)
         detector = PointDetector(settings)
         for k in range(5):
             detector.process(images[k % 8], "mono8", k / FPS, mask=mask)
@@ -151,8 +166,6 @@ def throughput_fps(
         for k in range(frames):
             detector.process(images[k % 8], "mono8", (k + 5) / FPS, mask=mask)
         return frames / (time.perf_counter() - start)
-    finally:
-        cv2.setNumThreads(threads)
 
 
 def paced_frame_ms(
@@ -169,19 +182,12 @@ def paced_frame_ms(
     caches; at a real camera rate the core idles between frames and each frame starts cold,
     which on a shared virtual machine can cost more than the computation itself.
     """
-    threads = cv2.getNumThreads()
-    cv2.setNumThreads(1)
-    try:
-        renderer = SkyRenderer(replace(SkySettings(), width=width, height=height), seed=0)
-        images = [
-            renderer.render(k, [Target(width / 3 + k, height / 3, 2.5, -15.0)]) for k in range(8)
-        ]
+    with _one_opencv_thread():
+        images, mask = _timing_frames(width, height)
         detector = PointDetector(settings)
         times = []
         for k in range(frames + 5):
             time.sleep(period_s)  # an idle core, as between camera frames
-            result = detector.process(images[k % 8], "mono8", k / FPS, mask=renderer.sky_mask)
+            result = detector.process(images[k % 8], "mono8", k / FPS, mask=mask)
             times.append(result.processing_time_s * 1e3)
         return float(np.median(times[5:])), float(np.percentile(times[5:], 95))
-    finally:
-        cv2.setNumThreads(threads)
