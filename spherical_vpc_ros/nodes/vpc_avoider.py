@@ -121,6 +121,7 @@ class VpcAvoiderNode(Node):
             "states_rejected": 0,
             "stale_state_steps": 0,
             "steps": 0,
+            "unplottable_plans": 0,
         }
         self.create_subscription(Vector3Stamped, "feature", self._on_feature, SENSOR_QOS)
         self.create_subscription(Odometry, "state", self._on_state, SENSOR_QOS)
@@ -248,13 +249,17 @@ class VpcAvoiderNode(Node):
             self.get_logger().info(f"t = {out.time_s:.2f} s: {event}")
         positions = None
         if out.solve is not None and len(out.solve.states):
-            positions = predicted_positions(
-                state.position_ned,
-                out.solve.states,
-                out.forward_speed_ref,
-                self.settings.solver.sample_time_s,
-                out.lateral_speed_ref,
-            )
+            try:
+                positions = predicted_positions(
+                    state.position_ned,
+                    out.solve.states,
+                    out.forward_speed_ref,
+                    self.settings.solver.sample_time_s,
+                    out.lateral_speed_ref,
+                )
+            except GeometryError:  # a failed solve's plan (e.g. NaN): nothing to draw
+                self.counters["unplottable_plans"] += 1
+        if positions is not None:
             self._path.publish(self._predicted_path(out, positions))
         if self._node_values["publish_markers"]:
             self._markers.publish(self._marker_array(out, state, positions))
