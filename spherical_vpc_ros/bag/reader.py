@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
 
+from spherical_vpc_ros.bag.typestore import jazzy_typestore
 from spherical_vpc_ros.core.message_fields import stamp_seconds
 
 
@@ -21,7 +21,7 @@ def topic_counts(path: str | Path) -> dict[str, tuple[str, int]]:
 
 def messages(path: str | Path, topics: list[str] | None = None) -> Iterator[tuple[str, int, Any]]:
     """(topic, log time ns, deserialized message) in log-time order."""
-    typestore = get_typestore(Stores.ROS2_JAZZY)
+    typestore = jazzy_typestore()
     with Reader(path) as reader:
         connections = [c for c in reader.connections if topics is None or c.topic in topics]
         for connection, timestamp, raw in reader.messages(connections=connections):

@@ -11,7 +11,8 @@ from pathlib import Path
 
 from rosbags.interfaces import Connection
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
+
+from spherical_vpc_ros.bag.typestore import jazzy_typestore
 
 
 class BagWriter:
@@ -22,7 +23,7 @@ class BagWriter:
         if self.path.exists():
             raise FileExistsError(f"bag {self.path} exists; choose a new output directory")
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.typestore = jazzy_typestore()
         self._writer = Writer(self.path, version=8, storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
         self._connections: dict[str, Connection] = {}

@@ -16,6 +16,7 @@ from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Image, Imu, JointState
 
+from spherical_vpc_ros.bag.typestore import jazzy_typestore
 from spherical_vpc_ros.core.camera import CameraModel, DistortionModel
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.frames import (
@@ -155,9 +156,6 @@ def image_to_array(msg: Image) -> np.ndarray:
     )
 
 
-_TYPESTORE: Any = None
-
-
 def image_from_cdr(serialized: bytes) -> Any:
     """A serialized sensor_msgs/Image (CDR, what a ``raw=True`` subscription delivers) →
     an object with the Image fields whose ``data`` is a numpy view of the pixels.
@@ -166,13 +164,8 @@ def image_from_cdr(serialized: bytes) -> Any:
     reader does not, which saves about 1 ms per 1280×720 frame on this machine
     (``benchmarks/graph_latency.py``). Raises :class:`ValueError` for a malformed message.
     """
-    global _TYPESTORE
-    if _TYPESTORE is None:
-        from rosbags.typesys import Stores, get_typestore
-
-        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
     try:
-        return _TYPESTORE.deserialize_cdr(serialized, "sensor_msgs/msg/Image")
+        return jazzy_typestore().deserialize_cdr(serialized, "sensor_msgs/msg/Image")
     except Exception as error:  # rosbags raises struct/index/unicode errors on bad bytes
         reason = f"{type(error).__name__}: {error}"
         raise ValueError(f"malformed sensor_msgs/Image ({reason})") from None
