@@ -128,6 +128,7 @@ def test_vpc_avoider_node(ros_node, node_process):
     assert set(drawn) == {"object_bearing", "reference_bearing", "predicted_path"}
     bearing = drawn["object_bearing"]
     assert bearing.type == Marker.ARROW and bearing.header.frame_id == "odom"
+    assert (bearing.lifetime.sec, bearing.lifetime.nanosec) == (0, 500_000_000)
     start, tip = (np.array([p.x, p.y, p.z]) for p in bearing.points)
     sigma, gamma = math.radians(75), math.radians(8)  # heading north: NED (n, e, d) → ENU
     s_sin = math.sin(sigma)

@@ -10,9 +10,10 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 import numpy as np
-from builtin_interfaces.msg import Duration, Time
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point
 from numpy.typing import ArrayLike
+from rclpy.duration import Duration
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker
 
@@ -41,8 +42,7 @@ def _marker(
     marker.ns, marker.id, marker.type, marker.action = namespace, 0, kind, Marker.ADD
     marker.pose.orientation.w = 1.0
     marker.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
-    nanoseconds = round(lifetime_s * 1e9)
-    marker.lifetime = Duration(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 10**9)
+    marker.lifetime = Duration(seconds=lifetime_s).to_msg()
     return marker
 
 
