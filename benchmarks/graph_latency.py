@@ -244,31 +244,29 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seconds", type=float, default=15.0)
     args = parser.parse_args()
-    results: dict[str, dict[str, float]] = {}
-    composed: dict[str, dict[str, float]] = {}
+    layouts = {  # key prefix of the last line → (description, composed?)
+        "": ("one process per node", False),
+        "composed_": (
+            "detector + projector + avoider composed in one process (svpc_container)",
+            True,
+        ),
+    }
+    p95: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for width, height in ((640, 480), (1280, 720)):
-            r = run_resolution(width, height, args.seconds, Path(tmp), mocap=False)
-            results[f"{width}x{height}"] = r
-            print(
-                f"latency {width}×{height}, one process per node: median "
-                f"{r['median_ms']:.2f} ms, p95 "
-                f"{r['p95_ms']:.2f} ms over {r['commands']} commands (median image → "
-                f"detection {r['detection_median_ms']:.2f} ms, → feature "
-                f"{r['feature_median_ms']:.2f} ms); images {r['images']} → detections "
-                f"{r['detections']} → features {r['features']}",
-                flush=True,
-            )
-        for width, height in ((640, 480), (1280, 720)):
-            r = run_resolution(width, height, args.seconds, Path(tmp), mocap=False, composed=True)
-            composed[f"{width}x{height}"] = r
-            print(
-                f"latency {width}×{height}, detector + projector + avoider composed in one "
-                f"process (svpc_container): median {r['median_ms']:.2f} ms, p95 "
-                f"{r['p95_ms']:.2f} ms over {r['commands']} commands; images {r['images']} → "
-                f"detections {r['detections']} → features {r['features']}",
-                flush=True,
-            )
+        for prefix, (layout, composed) in layouts.items():
+            for width, height in ((640, 480), (1280, 720)):
+                r = run_resolution(
+                    width, height, args.seconds, Path(tmp), mocap=False, composed=composed
+                )
+                p95[f"{prefix}latency_p95_ms_{width}x{height}"] = r["p95_ms"]
+                print(
+                    f"latency {width}×{height}, {layout}: median {r['median_ms']:.2f} ms, p95 "
+                    f"{r['p95_ms']:.2f} ms over {r['commands']} commands (median image → "
+                    f"detection {r['detection_median_ms']:.2f} ms, → feature "
+                    f"{r['feature_median_ms']:.2f} ms); images {r['images']} → detections "
+                    f"{r['detections']} → features {r['features']}",
+                    flush=True,
+                )
         for width, height in ((640, 480), (1280, 720)):
             r = run_resolution(width, height, args.seconds, Path(tmp), mocap=True)
             print(
@@ -278,12 +276,7 @@ def main() -> None:
                 f"(latency p95 {r['p95_ms']:.2f} ms under this load)",
                 flush=True,
             )
-    print(
-        " ".join(
-            [f"latency_p95_ms_{k}={v['p95_ms']:.3f}" for k, v in results.items()]
-            + [f"composed_latency_p95_ms_{k}={v['p95_ms']:.3f}" for k, v in composed.items()]
-        )
-    )
+    print(" ".join(f"{key}={value:.3f}" for key, value in p95.items()))
 
 
 if __name__ == "__main__":
