@@ -9,6 +9,10 @@ lateral_controller:
     input_timeout_s: 0.2
     # mass (hover thrust = m g) [kg] (range 0.01 … 100)
     mass_kg: 0.71
+    # thrust input/output limit as a multiple of m g (range 1 … 5)
+    max_thrust_ratio: 2.0
+    # yaw-rate command limit [rad/s] (range 0.01 … 20)
+    max_yaw_rate_radps: 2.0
     lqri:
       # LQR weight on (v − v_ref)^2 [(s/m)^2] (range 1e-09 … 1e+06)
       q_velocity: 4.0

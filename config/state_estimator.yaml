@@ -7,7 +7,7 @@ state_estimator:
     child_frame_id: "base_stabilized"
     # world frame of the published pose
     frame_id: "odom"
-    # 'mocap' (PoseStamped) or 'odometry' (nav_msgs/Odometry)
+    # 'mocap' (PoseStamped) or 'odometry' (nav_msgs/Odometry); fixed at start (read-only)
     source: "mocap"
     # fuse û's yaw rate and thrust into the model
     use_command_inputs: true
@@ -30,3 +30,15 @@ state_estimator:
       gravity_mps2: 9.81
       # longer gaps re-initialise the filter [s] (range 0.001 … 60)
       max_gap_s: 0.5
+      # χ² (4 dof) gate on the mocap innovation; above: outlier (range 1 … 1e+06)
+      innovation_gate: 40.0
+      # rejections in a row that re-initialise the filter (range 1 … 10000)
+      rejections_before_reset: 25
+      # stamps further ahead of the node clock are rejected [s] (range 0 … 3600)
+      max_future_s: 0.5
+      # positions farther from the origin are rejected [m] (range 1 … 1e+07)
+      max_abs_position_m: 100000.0
+      # thrust inputs above this × m g are not fused (range 1 … 10)
+      max_thrust_ratio: 3.0
+      # larger yaw-rate inputs are not fused [rad/s] (range 0.1 … 100)
+      max_yaw_rate_input: 10.0

@@ -40,6 +40,8 @@ vpc_avoider:
       on_feature_lost: "hold"
       # detections ignored this long after RESUME [s] (range 0 … 10000)
       rearm_delay_s: 5.0
+      # features stamped further ahead of the state are rejected [s] (range 0 … 60)
+      max_feature_lead_s: 0.5
       # cruise/resume heading loop gain [1/s] (range 0.001 … 100)
       heading_gain: 1.0
       # cruise/resume altitude loop gain [1/s] (range 0.001 … 100)
@@ -55,10 +57,10 @@ vpc_avoider:
       gamma_min: -.inf
       # upper azimuth bound over the horizon (inf: none) [rad]
       gamma_max: .inf
-      # lower thrust command bound, eq. (24b) [N] (range 0 … 10000)
-      thrust_min_n: 5.57208
-      # upper thrust command bound, eq. (24b) [N] (range 0 … 10000)
-      thrust_max_n: 8.35812
+      # lower thrust bound / hover thrust m g, eq. (24b) (range 0 … 5)
+      thrust_min_ratio: 0.8
+      # upper thrust bound / hover thrust m g, eq. (24b) (range 0 … 5)
+      thrust_max_ratio: 1.2
       # lower yaw-rate command bound (FRD), eq. (24b) [rad/s] (range -10 … 10)
       yaw_rate_cmd_min: -0.8
       # upper yaw-rate command bound (FRD), eq. (24b) [rad/s] (range -10 … 10)
@@ -102,3 +104,5 @@ vpc_avoider:
       kkt_tolerance: 1e-06
       # SQP iteration limit of the converged mode (range 1 … 100)
       max_iterations: 15
+      # 'line_search' (backtracking on J + μ·violation) or 'none' (full Gauss–Newton steps)
+      globalization: "line_search"

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from spherical_vpc_ros.nodes.schemas import node_schemas, render_yaml
+from spherical_vpc_ros.nodes.schemas import node_schemas, readme_with_tables, render_yaml
 from spherical_vpc_ros.nodes.vpc_avoider_schema import settings_from_parameters
 
 REPO = Path(__file__).resolve().parents[1]
@@ -55,3 +55,11 @@ def test_readme_documents_every_parameter():
         if f"`{s.name}`" not in readme
     ]
     assert not missing
+
+
+def test_readme_parameter_tables_are_generated_from_the_schemas():
+    readme = (REPO / "README.md").read_text()
+    assert readme == readme_with_tables(readme), (
+        "README parameter tables drifted: run "
+        "python -m spherical_vpc_ros.nodes.schemas --readme README.md"
+    )

@@ -113,7 +113,8 @@ def test_constraints_hold_on_predicted_and_applied_trajectories(settings, solver
     tol = 1e-6
     for r in results:
         u = r.controls
-        assert np.all(u[:, 0] >= b.thrust_min_n - tol) and np.all(u[:, 0] <= b.thrust_max_n + tol)
+        thrust_min, thrust_max = settings.thrust_bounds_n
+        assert np.all(u[:, 0] >= thrust_min - tol) and np.all(u[:, 0] <= thrust_max + tol)
         assert np.all(np.abs(u[:, 1]) <= b.yaw_rate_cmd_max + tol)
         x = r.states[1:]
         assert np.all(x[:, 1] >= b.v_z_min - tol) and np.all(x[:, 1] <= b.v_z_max + tol)
@@ -203,7 +204,8 @@ def test_virtual_machine_and_compiled_code_agree(settings, solver):
         ("bounds", {"sigma_max_deg": 190}, "bounds.sigma_min/sigma_max"),
         ("avoidance", {"stop_threshold": 0.0}, "avoidance.stop_threshold"),
         ("avoidance", {"sigma_ref_deg": 90}, "avoidance.sigma_ref"),
-        ("bounds", {"thrust_max_n": 5.0}, "thrust"),
+        ("bounds", {"thrust_max_ratio": 0.9}, "thrust"),
+        ("bounds", {"yaw_rate_cmd_min": 0.5}, "yaw_rate_cmd"),
         ("model", {"mass_kg": -1}, "model.mass_kg"),
     ],
 )

@@ -1,6 +1,13 @@
-"""Angle wrapping and the modulo-2π difference ⊖ of eqs. (22)–(23)."""
+"""Angle wrapping and the modulo-2π difference ⊖ of eqs. (22)–(23).
+
+One convention, (−π, π], in three forms: numpy arrays (:func:`wrap_to_pi`), plain floats on
+hot paths (:func:`wrap_scalar`) and CasADi symbolics inside the OCP (:func:`wrap_symbolic`).
+"""
 
 from __future__ import annotations
+
+import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -14,6 +21,18 @@ def wrap_to_pi(angle: ArrayLike) -> FloatArray:
     wrapped = np.mod(a + np.pi, 2.0 * np.pi) - np.pi
     # np.mod maps +π to −π; the convention here is (−π, π].
     return np.where(wrapped <= -np.pi, wrapped + 2.0 * np.pi, wrapped)
+
+
+def wrap_scalar(angle: float) -> float:
+    """:func:`wrap_to_pi` for one float, without numpy's per-call overhead (EKF hot path)."""
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+def wrap_symbolic(angle: Any) -> Any:
+    """:func:`wrap_to_pi` for a CasADi SX/MX expression (smooth away from ±π)."""
+    import casadi as ca
+
+    return ca.atan2(ca.sin(angle), ca.cos(angle))
 
 
 def angle_diff(a: ArrayLike, b: ArrayLike) -> FloatArray:

@@ -106,6 +106,51 @@ class CameraModel:
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "distortion", d)
         object.__setattr__(self, "R_body_cam", R)
+        self._check_plausible()
+
+    def _check_plausible(self) -> None:
+        """Refuse calibrations that cannot describe a real camera (e.g. f = 1e300, D = 1e10).
+
+        Focal lengths and the principal point must be of the image's scale, and the
+        distortion must invert: pixels across the central image, back-projected and projected
+        again, must land where they started.
+        """
+        K, size = self.K, max(self.width, self.height)
+        if not (1.0 <= K[0, 0] <= 100.0 * size and 1.0 <= K[1, 1] <= 100.0 * size):
+            raise GeometryError(
+                f"focal lengths ({K[0, 0]:.4g}, {K[1, 1]:.4g}) px are implausible for a "
+                f"{self.width}×{self.height} image: allowed 1 … {100 * size} px"
+            )
+        if not (
+            -self.width <= K[0, 2] <= 2 * self.width and -self.height <= K[1, 2] <= 2 * self.height
+        ):
+            raise GeometryError(f"principal point ({K[0, 2]:.4g}, {K[1, 2]:.4g}) is off the image")
+        u, v = np.meshgrid(
+            np.linspace(0.25, 0.75, 3) * self.width, np.linspace(0.25, 0.75, 3) * self.height
+        )
+        pixels = np.column_stack([u.ravel(), v.ravel()])
+        with np.errstate(all="ignore"):
+            rays = self.pixel_to_bearing_camera(pixels)
+            back = self.project_camera(rays) if np.all(np.isfinite(rays)) else None
+        if back is None or not np.all(back.valid):
+            raise GeometryError(f"distortion {self.distortion} does not invert over the image")
+        # The distortion may bend the view, not shrink or stretch it tenfold: compare the
+        # angle spanned by the central half of the image with the distortion-free one.
+        span = float(np.arccos(np.clip(rays[0] @ rays[-1], -1.0, 1.0)))
+        corners = np.column_stack([(pixels[[0, -1]] - K[:2, 2]) / np.diag(K)[:2], np.ones(2)])
+        corners /= np.linalg.norm(corners, axis=1, keepdims=True)
+        span_pinhole = float(np.arccos(np.clip(corners[0] @ corners[1], -1.0, 1.0)))
+        if not 0.1 * span_pinhole <= span <= 10.0 * span_pinhole:
+            raise GeometryError(
+                f"distortion {self.distortion} changes the central field of view from "
+                f"{np.degrees(span_pinhole):.3g}° to {np.degrees(span):.3g}°: implausible"
+            )
+        error = float(np.max(np.abs(back.pixels - pixels)))
+        if not error <= 1.0:
+            raise GeometryError(
+                f"distortion {self.distortion} does not invert over the image "
+                f"(round trip {error:.3g} px)"
+            )
 
     @classmethod
     def pinhole(

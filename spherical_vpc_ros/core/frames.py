@@ -55,10 +55,12 @@ def _checked_quaternion(quaternion_xyzw: ArrayLike) -> FloatArray:
     q = np.asarray(quaternion_xyzw, dtype=np.float64)
     if q.shape != (4,) or not np.all(np.isfinite(q)):
         raise GeometryError(f"quaternion must be 4 finite numbers (x, y, z, w), got {q!r}")
-    norm = float(np.linalg.norm(q))
-    if norm < 1e-9:
+    # Scale by the largest component first: the norm of (0, 0, 1e200, 1e200) overflows.
+    largest = float(np.max(np.abs(q)))
+    if largest < 1e-9:
         raise GeometryError("quaternion has zero length")
-    return q / norm
+    q = q / largest
+    return q / float(np.linalg.norm(q))
 
 
 def rotation_ned_frd_from_enu_flu(quaternion_xyzw: ArrayLike) -> Rotation3:

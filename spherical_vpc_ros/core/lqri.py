@@ -21,6 +21,7 @@ from scipy.linalg import solve_discrete_are
 
 from spherical_vpc_ros.core.errors import ConfigError
 from spherical_vpc_ros.core.types import FloatArray
+from spherical_vpc_ros.core.vehicle import DEFAULT_GRAVITY_MPS2, DEFAULT_MASS_KG
 
 
 @dataclass(frozen=True)
@@ -92,8 +93,8 @@ class LateralController:
         self,
         settings: LqriSettings | None = None,
         *,
-        mass_kg: float = 0.71,
-        gravity_mps2: float = 9.81,
+        mass_kg: float = DEFAULT_MASS_KG,
+        gravity_mps2: float = DEFAULT_GRAVITY_MPS2,
     ) -> None:
         self.settings = settings or LqriSettings()
         thrust_over_mass = gravity_mps2  # linearised about hover, T = m g

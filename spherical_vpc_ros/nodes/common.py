@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping, MutableMapping, Sequence
+from typing import Any
 
 import rclpy
+import rclpy.clock
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -49,6 +51,52 @@ def diagnostic_array(
     status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
     array.status = [status]
     return array
+
+
+def guarded(
+    node: Node, callback: Callable[..., None], counters: MutableMapping[str, int]
+) -> Callable[..., None]:
+    """Wrap a subscription or timer callback so that no input can stop the node.
+
+    The nodes validate their inputs and count each rejection by kind; this is the net
+    beneath those checks: an exception that still escapes a callback drops that one input,
+    is counted in ``counters['callback_errors']`` (reported in diagnostics) and logged,
+    and the node keeps serving.
+    """
+    counters.setdefault("callback_errors", 0)
+
+    def wrapper(*args: Any) -> None:
+        try:
+            callback(*args)
+        except Exception as error:
+            counters["callback_errors"] += 1
+            node.get_logger().error(
+                f"{getattr(callback, '__name__', 'callback')}: input dropped "
+                f"({type(error).__name__}: {error})",
+                throttle_duration_sec=1.0,
+            )
+
+    return wrapper
+
+
+def diagnostics_timer(
+    node: Node, callback: Callable[[], None], counters: MutableMapping[str, int]
+) -> None:
+    """Call ``callback`` once a second on the *steady* clock, so that diagnostics keep coming
+    when sim time stands still (``use_sim_time`` with no ``/clock``)."""
+    steady = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
+    node.create_timer(1.0, guarded(node, callback, counters), clock=steady)
+
+
+def waiting_for_clock(node: Node) -> bool:
+    """True while the node runs on sim time and no ``/clock`` message has arrived."""
+    return clock_seconds(node) is None
+
+
+def clock_seconds(node: Node) -> float | None:
+    """The node's clock in seconds, or None while sim time has not received /clock yet."""
+    nanoseconds = node.get_clock().now().nanoseconds
+    return nanoseconds * 1e-9 if nanoseconds > 0 else None
 
 
 def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:

@@ -27,6 +27,8 @@ from spherical_vpc_ros.nodes.common import (
     SENSOR_PUB_QOS,
     SENSOR_QOS,
     diagnostic_array,
+    diagnostics_timer,
+    guarded,
     spin_node,
 )
 from spherical_vpc_ros.nodes.conversions import (
@@ -96,15 +98,17 @@ class FeatureDetectorNode(Node):
             self, detector_specs(), DetectorSettings, "detector.", self._apply
         )
         self.detector = PointDetector(settings)
+        self.counters: dict[str, int] = {}
         self._set_threads(self._options)
-        install_validator(self, NODE_SPECS, lambda _v: None, self._set_threads)
         self._mask = self._load_mask(str(self._options["mask_file"]))
+        install_validator(self, NODE_SPECS, self._check_options, self._apply_options)
         self._detection = self.create_publisher(PointStamped, "detection", COMMAND_QOS)
         self._debug = self.create_publisher(Image, "detection/debug_image", SENSOR_PUB_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
         # Raw: the pixels are decoded without a copy (see conversions.image_from_cdr).
-        self.create_subscription(Image, "image", self._on_image, SENSOR_QOS, raw=True)
-        self.create_timer(1.0, self._publish_diagnostics)
+        on_image = guarded(self, self._on_image, self.counters)
+        self.create_subscription(Image, "image", on_image, SENSOR_QOS, raw=True)
+        diagnostics_timer(self, self._publish_diagnostics, self.counters)
         self._last_ms = float("nan")
         self._published = 0
         self._last_track = (0, 0)
@@ -119,6 +123,17 @@ class FeatureDetectorNode(Node):
 
     def _apply(self, settings: DetectorSettings) -> None:
         self.detector = PointDetector(settings)
+
+    def _check_options(self, options: dict[str, Any]) -> str | None:
+        try:
+            self._load_mask(str(options["mask_file"]))
+        except ValueError as error:
+            return str(error)
+        return None
+
+    def _apply_options(self, options: dict[str, Any]) -> None:
+        self._mask = self._load_mask(str(options["mask_file"]))
+        self._set_threads(options)
 
     def _set_threads(self, options: dict[str, Any]) -> None:
         self._options.update(options)
@@ -172,8 +187,10 @@ class FeatureDetectorNode(Node):
             "track_id": self._last_track[0],
             "track_age": self._last_track[1],
             **{f"rejected: {k}": v for k, v in c.reasons.items()},
+            **self.counters,
         }
-        level = DiagnosticStatus.OK if c.rejected == 0 else DiagnosticStatus.WARN
+        bad = c.rejected + self.counters["callback_errors"]
+        level = DiagnosticStatus.OK if bad == 0 else DiagnosticStatus.WARN
         self._diagnostics.publish(diagnostic_array(self, "detector", level, "running", values))
 
 

@@ -6,7 +6,10 @@ forward/lateral speed references, yaw-rate command) and ``vpc/thrust``
 publishes ``autopilot/command`` (sensor_msgs/JointState, names ``thrust_n``,
 ``yaw_rate_radps``, ``pitch_rad``, ``roll_rad`` in ``position``; FRD aircraft convention,
 thrust tilt-compensated by 1/(cos φ cos θ)). A state or thrust older than
-``input_timeout_s`` gives level attitude, zero yaw rate and hover thrust (counted).
+``input_timeout_s`` gives level attitude, zero yaw rate and hover thrust (counted). A thrust
+input outside [0, ``max_thrust_ratio`` m g] is rejected (counted); the yaw-rate setpoint is
+clamped to ±``max_yaw_rate_radps`` and the output thrust to [0, ``max_thrust_ratio`` m g]
+(counted), so what reaches the autopilot is always finite and inside its envelope.
 """
 
 from __future__ import annotations
@@ -23,7 +26,15 @@ from sensor_msgs.msg import JointState
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.lqri import LateralController, LqriSettings, tilt_compensated_thrust
 from spherical_vpc_ros.core.state import AircraftState
-from spherical_vpc_ros.nodes.common import COMMAND_QOS, SENSOR_QOS, diagnostic_array, spin_node
+from spherical_vpc_ros.core.vehicle import DEFAULT_GRAVITY_MPS2, DEFAULT_MASS_KG, hover_thrust_n
+from spherical_vpc_ros.nodes.common import (
+    COMMAND_QOS,
+    SENSOR_QOS,
+    diagnostic_array,
+    diagnostics_timer,
+    guarded,
+    spin_node,
+)
 from spherical_vpc_ros.nodes.conversions import (
     command_to_joint_state,
     finite,
@@ -47,11 +58,15 @@ DOCS: dict[str, Doc] = {
     "sample_time_s": ("s", "controller sample time (the VPC's Ts)", 1e-3, 1.0),
 }
 NODE_SPECS = [
-    ParamSpec("mass_kg", 0.71, "mass (hover thrust = m g)", "kg", 0.01, 100.0),
-    ParamSpec("gravity_mps2", 9.81, "gravity", "m/s^2", 1.0, 20.0),
+    ParamSpec("mass_kg", DEFAULT_MASS_KG, "mass (hover thrust = m g)", "kg", 0.01, 100.0),
+    ParamSpec("gravity_mps2", DEFAULT_GRAVITY_MPS2, "gravity", "m/s^2", 1.0, 20.0),
     ParamSpec(
         "input_timeout_s", 0.2, "older state/thrust triggers the level hold", "s", 0.01, 10.0
     ),
+    ParamSpec(
+        "max_thrust_ratio", 2.0, "thrust input/output limit as a multiple of m g", "", 1.0, 5.0
+    ),
+    ParamSpec("max_yaw_rate_radps", 2.0, "yaw-rate command limit", "rad/s", 0.01, 20.0),
 ]
 
 
@@ -70,13 +85,28 @@ class LateralControllerNode(Node):
         install_validator(self, NODE_SPECS, lambda _v: None, self._options.update)
         self._state: AircraftState | None = None
         self._thrust: tuple[float, float] | None = None  # (stamp, N)
-        self.counters = {"setpoints": 0, "commands": 0, "held": 0, "rejected": 0}
+        self.counters = {
+            "setpoints": 0,
+            "commands": 0,
+            "held": 0,
+            "rejected": 0,
+            "clamped": 0,
+        }
         self._command = self.create_publisher(JointState, "autopilot/command", COMMAND_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
-        self.create_subscription(Odometry, "state", self._on_state, SENSOR_QOS)
-        self.create_subscription(WrenchStamped, "vpc/thrust", self._on_thrust, COMMAND_QOS)
-        self.create_subscription(TwistStamped, "vpc/setpoint", self._on_setpoint, COMMAND_QOS)
-        self.create_timer(1.0, self._publish_diagnostics)
+        self.create_subscription(
+            Odometry, "state", guarded(self, self._on_state, self.counters), SENSOR_QOS
+        )
+        self.create_subscription(
+            WrenchStamped, "vpc/thrust", guarded(self, self._on_thrust, self.counters), COMMAND_QOS
+        )
+        self.create_subscription(
+            TwistStamped,
+            "vpc/setpoint",
+            guarded(self, self._on_setpoint, self.counters),
+            COMMAND_QOS,
+        )
+        diagnostics_timer(self, self._publish_diagnostics, self.counters)
 
     def _build(self, settings: LqriSettings) -> None:
         self.controller = LateralController(
@@ -91,11 +121,24 @@ class LateralControllerNode(Node):
         except GeometryError:
             self.counters["rejected"] += 1
 
+    def _hover_thrust(self) -> float:
+        return hover_thrust_n(
+            float(self._options["mass_kg"]), float(self._options["gravity_mps2"])
+        )
+
+    def _max_thrust(self) -> float:
+        return float(self._options["max_thrust_ratio"]) * self._hover_thrust()
+
     def _on_thrust(self, msg: WrenchStamped) -> None:
-        if finite(msg.wrench.force.z):
-            self._thrust = (stamp_to_seconds(msg.header.stamp), float(msg.wrench.force.z))
+        thrust = float(msg.wrench.force.z)
+        if 0.0 <= thrust <= self._max_thrust():  # NaN fails too
+            self._thrust = (stamp_to_seconds(msg.header.stamp), thrust)
         else:
             self.counters["rejected"] += 1
+            self.get_logger().warning(
+                f"thrust input {thrust} N rejected: outside [0, {self._max_thrust():.2f}] N",
+                throttle_duration_sec=1.0,
+            )
 
     def _on_setpoint(self, msg: TwistStamped) -> None:
         self.counters["setpoints"] += 1
@@ -104,7 +147,7 @@ class LateralControllerNode(Node):
         yaw_rate_frd = -msg.twist.angular.z
         timeout = float(self._options["input_timeout_s"])
         state, thrust = self._state, self._thrust
-        hover = float(self._options["mass_kg"]) * float(self._options["gravity_mps2"])
+        hover = self._hover_thrust()
         if (
             state is None
             or thrust is None
@@ -115,15 +158,26 @@ class LateralControllerNode(Node):
             self.counters["held"] += 1
             self._command.publish(command_to_joint_state(hover, 0.0, 0.0, 0.0, msg.header.stamp))
             return
+        limit = float(self._options["max_yaw_rate_radps"])
+        if abs(yaw_rate_frd) > limit:
+            self.counters["clamped"] += 1
+            yaw_rate_frd = max(-limit, min(limit, yaw_rate_frd))
         pitch, roll = self.controller.step(state.v_forward, state.v_lateral, forward, lateral_frd)
         total = tilt_compensated_thrust(thrust[1], state.roll, state.pitch)
+        if total > self._max_thrust():
+            self.counters["clamped"] += 1
+            total = self._max_thrust()
+        if not finite(total, pitch, roll):  # defensive: the clamps above keep it finite
+            self.counters["held"] += 1
+            self._command.publish(command_to_joint_state(hover, 0.0, 0.0, 0.0, msg.header.stamp))
+            return
         self._command.publish(
             command_to_joint_state(total, yaw_rate_frd, pitch, roll, msg.header.stamp)
         )
         self.counters["commands"] += 1
 
     def _publish_diagnostics(self) -> None:
-        bad = self.counters["held"] + self.counters["rejected"]
+        bad = self.counters["held"] + self.counters["rejected"] + self.counters["callback_errors"]
         level = DiagnosticStatus.OK if bad == 0 else DiagnosticStatus.WARN
         self._diagnostics.publish(
             diagnostic_array(self, "lqri", level, "running", dict(self.counters))

@@ -77,9 +77,63 @@ def render_yaml(node: str, specs: list[ParamSpec]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _markdown_value(value: Any) -> str:
+    if isinstance(value, str):
+        return f"`{value}`"
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, (list, tuple)):
+        return (
+            "["
+            + ", ".join(repr(v) if isinstance(v, str) else _markdown_value(v) for v in value)
+            + "]"
+        )
+    return str(value)
+
+
+def render_markdown(specs: list[ParamSpec]) -> str:
+    """The README's parameter table of one node."""
+    rows = ["| parameter | default | unit | range | description |", "|---|---|---|---|---|"]
+    for spec in specs:
+        rng = f"[{spec.minimum:g}, {spec.maximum:g}]" if spec.minimum is not None else ""
+        read_only = " **read-only**" if spec.read_only else ""
+        rows.append(
+            f"| `{spec.name}` | {_markdown_value(spec.default)} | {spec.unit} | {rng} | "
+            f"{spec.description}{read_only} |"
+        )
+    return "\n".join(rows) + "\n"
+
+
+def readme_with_tables(readme: str) -> str:
+    """``readme`` with the table under each ``#### `node` `` heading regenerated."""
+    lines = readme.splitlines(keepends=True)
+    out: list[str] = []
+    i = 0
+    schemas = node_schemas()
+    while i < len(lines):
+        out.append(lines[i])
+        heading = lines[i]
+        node = heading.split("`")[1] if heading.startswith("#### `") else None
+        i += 1
+        if node in schemas:
+            while i < len(lines) and not lines[i].startswith("|"):  # blank line(s)
+                out.append(lines[i])
+                i += 1
+            while i < len(lines) and lines[i].startswith("|"):  # the old table
+                i += 1
+            out.append(render_markdown(schemas[node]))
+    return "".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Write every node's YAML into the given directory."""
+    """Write every node's YAML into the given directory (default ``config``) and, with
+    ``--readme FILE``, regenerate the parameter tables in that README."""
     args = sys.argv[1:] if argv is None else argv
+    if args[:1] == ["--readme"]:
+        path = Path(args[1])
+        path.write_text(readme_with_tables(path.read_text(encoding="utf-8")), encoding="utf-8")
+        print(f"wrote the parameter tables of {path}")
+        return 0
     out = Path(args[0] if args else "config")
     for node, specs in node_schemas().items():
         (out / f"{node}.yaml").write_text(render_yaml(node, specs), encoding="utf-8")

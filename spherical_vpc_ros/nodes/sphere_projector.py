@@ -26,7 +26,14 @@ from spherical_vpc_ros.core.camera import CameraModel, mount_rotation
 from spherical_vpc_ros.core.derotation import pixel_to_level_features
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.state import FeatureMeasurement
-from spherical_vpc_ros.nodes.common import COMMAND_QOS, SENSOR_QOS, diagnostic_array, spin_node
+from spherical_vpc_ros.nodes.common import (
+    COMMAND_QOS,
+    SENSOR_QOS,
+    diagnostic_array,
+    diagnostics_timer,
+    guarded,
+    spin_node,
+)
 from spherical_vpc_ros.nodes.conversions import (
     camera_from_info,
     feature_to_msg,
@@ -75,13 +82,23 @@ class SphereProjectorNode(Node):
             "stale_attitude": 0,
             "invalid": 0,
             "imu_rejected": 0,
+            "camera_info_rejected": 0,
         }
         self._feature = self.create_publisher(Vector3Stamped, "feature", COMMAND_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
-        self.create_subscription(PointStamped, "detection", self._on_detection, COMMAND_QOS)
-        self.create_subscription(CameraInfo, "camera_info", self._on_info, SENSOR_QOS)
-        self.create_subscription(Imu, "imu", self._on_imu, SENSOR_QOS)
-        self.create_timer(1.0, self._publish_diagnostics)
+        self.create_subscription(
+            PointStamped,
+            "detection",
+            guarded(self, self._on_detection, self.counters),
+            COMMAND_QOS,
+        )
+        self.create_subscription(
+            CameraInfo, "camera_info", guarded(self, self._on_info, self.counters), SENSOR_QOS
+        )
+        self.create_subscription(
+            Imu, "imu", guarded(self, self._on_imu, self.counters), SENSOR_QOS
+        )
+        diagnostics_timer(self, self._publish_diagnostics, self.counters)
 
     @staticmethod
     def _mount_from(values: dict[str, Any]):
@@ -95,6 +112,12 @@ class SphereProjectorNode(Node):
         self._camera = None  # rebuilt with the new mount on the next detection
 
     def _on_info(self, msg: CameraInfo) -> None:
+        try:  # validate now: an implausible calibration never replaces a good one
+            camera_from_info(msg, self._mount)
+        except GeometryError as error:
+            self.counters["camera_info_rejected"] += 1
+            self.get_logger().warning(f"camera_info rejected: {error}", throttle_duration_sec=5.0)
+            return
         self._info = msg
         self._camera = None
 

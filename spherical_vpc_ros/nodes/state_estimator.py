@@ -13,6 +13,7 @@ are rejected and counted; long gaps re-initialise the filter.
 from __future__ import annotations
 
 import sys
+from dataclasses import asdict
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -27,7 +28,10 @@ from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     SENSOR_PUB_QOS,
     SENSOR_QOS,
+    clock_seconds,
     diagnostic_array,
+    diagnostics_timer,
+    guarded,
     spin_node,
 )
 from spherical_vpc_ros.nodes.conversions import (
@@ -54,9 +58,20 @@ DOCS: dict[str, Doc] = {
     "mass_kg": ("kg", "mass for the thrust input (eq. 9)", 0.01, 100.0),
     "gravity_mps2": ("m/s^2", "gravity", 1.0, 20.0),
     "max_gap_s": ("s", "longer gaps re-initialise the filter", 0.001, 60.0),
+    "innovation_gate": ("", "χ² (4 dof) gate on the mocap innovation; above: outlier", 1.0, 1e6),
+    "rejections_before_reset": ("", "rejections in a row that re-initialise the filter", 1, 10000),
+    "max_future_s": ("s", "stamps further ahead of the node clock are rejected", 0.0, 3600.0),
+    "max_abs_position_m": ("m", "positions farther from the origin are rejected", 1.0, 1e7),
+    "max_thrust_ratio": ("", "thrust inputs above this × m g are not fused", 1.0, 10.0),
+    "max_yaw_rate_input": ("rad/s", "larger yaw-rate inputs are not fused", 0.1, 100.0),
 }
 NODE_SPECS = [
-    ParamSpec("source", "mocap", "'mocap' (PoseStamped) or 'odometry' (nav_msgs/Odometry)"),
+    ParamSpec(
+        "source",
+        "mocap",
+        "'mocap' (PoseStamped) or 'odometry' (nav_msgs/Odometry); fixed at start",
+        read_only=True,
+    ),
     ParamSpec("use_command_inputs", True, "fuse û's yaw rate and thrust into the model"),
     ParamSpec("frame_id", "odom", "world frame of the published pose"),
     ParamSpec("child_frame_id", "base_stabilized", "frame of the published twist"),
@@ -87,21 +102,21 @@ class StateEstimatorNode(Node):
             declare_settings(self, estimator_specs(), EstimatorSettings, "ekf.", self._apply)
         )
         install_validator(
-            self,
-            [s for s in NODE_SPECS if s.name != "source"],
-            lambda _v: None,
-            self._options.update,
+            self, [s for s in NODE_SPECS if not s.read_only], lambda _v: None, self._options.update
         )
+        self.counters: dict[str, int] = {"malformed": 0}
         self._command: tuple[float, float, float, float] | None = None
         self._state = self.create_publisher(Odometry, "state", SENSOR_PUB_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
         if self._options["source"] == "mocap":
-            self.create_subscription(PoseStamped, "mocap/pose", self._on_pose, SENSOR_QOS)
+            on_pose = guarded(self, self._on_pose, self.counters)
+            self.create_subscription(PoseStamped, "mocap/pose", on_pose, SENSOR_QOS)
         else:
-            self.create_subscription(Odometry, "odometry/in", self._on_odometry, SENSOR_QOS)
-        self.create_subscription(JointState, "autopilot/command", self._on_command, COMMAND_QOS)
-        self.create_timer(1.0, self._publish_diagnostics)
-        self._malformed = 0
+            on_odometry = guarded(self, self._on_odometry, self.counters)
+            self.create_subscription(Odometry, "odometry/in", on_odometry, SENSOR_QOS)
+        on_command = guarded(self, self._on_command, self.counters)
+        self.create_subscription(JointState, "autopilot/command", on_command, COMMAND_QOS)
+        diagnostics_timer(self, self._publish_diagnostics, self.counters)
 
     def _apply(self, settings: EstimatorSettings) -> None:
         # New noise settings take effect on a fresh filter (covariances depend on them).
@@ -111,7 +126,7 @@ class StateEstimatorNode(Node):
         try:
             self._command = command_from_joint_state(msg)
         except ValueError:
-            self._malformed += 1
+            self.counters["malformed"] += 1
 
     def _on_pose(self, msg: PoseStamped) -> None:
         self._fuse(msg)
@@ -125,16 +140,24 @@ class StateEstimatorNode(Node):
         try:
             t, position, yaw, roll, pitch = pose_to_mocap(msg)
         except GeometryError:
-            self._malformed += 1
+            self.counters["malformed"] += 1
             return
         thrust = yaw_rate = None
         if self._options["use_command_inputs"] and self._command is not None:
             thrust, yaw_rate = self._command[0], self._command[1]
         if not self.estimator.add_mocap(
-            t, position, yaw, roll=roll, pitch=pitch, yaw_rate_cmd=yaw_rate, thrust_n=thrust
+            t,
+            position,
+            yaw,
+            roll=roll,
+            pitch=pitch,
+            yaw_rate_cmd=yaw_rate,
+            thrust_n=thrust,
+            received_s=clock_seconds(self),
         ):
             self.get_logger().warning(
-                "mocap sample rejected (out of order, duplicate or NaN)", throttle_duration_sec=1.0
+                "mocap sample rejected (out of order, future stamp, outlier or NaN)",
+                throttle_duration_sec=1.0,
             )
             return
         self._state.publish(
@@ -148,14 +171,8 @@ class StateEstimatorNode(Node):
 
     def _publish_diagnostics(self) -> None:
         c = self.estimator.counters
-        values = {
-            "accepted": c.accepted,
-            "rejected_out_of_order": c.rejected_out_of_order,
-            "rejected_non_finite": c.rejected_non_finite,
-            "resets": c.resets,
-            "malformed": self._malformed,
-        }
-        bad = c.rejected_out_of_order + c.rejected_non_finite + self._malformed
+        values = {**asdict(c), **self.counters}
+        bad = sum(v for k, v in values.items() if k not in ("accepted", "resets"))
         level = DiagnosticStatus.OK if bad == 0 else DiagnosticStatus.WARN
         self._diagnostics.publish(diagnostic_array(self, "ekf", level, "running", values))
 

@@ -51,7 +51,10 @@ from spherical_vpc_ros.nodes.common import (
     LATCHED_QOS,
     SENSOR_QOS,
     diagnostic_array,
+    diagnostics_timer,
+    guarded,
     spin_node,
+    waiting_for_clock,
 )
 from spherical_vpc_ros.nodes.conversions import (
     feature_from_msg,
@@ -123,8 +126,12 @@ class VpcAvoiderNode(Node):
             "steps": 0,
             "unplottable_plans": 0,
         }
-        self.create_subscription(Vector3Stamped, "feature", self._on_feature, SENSOR_QOS)
-        self.create_subscription(Odometry, "state", self._on_state, SENSOR_QOS)
+        self.create_subscription(
+            Vector3Stamped, "feature", guarded(self, self._on_feature, self.counters), SENSOR_QOS
+        )
+        self.create_subscription(
+            Odometry, "state", guarded(self, self._on_state, self.counters), SENSOR_QOS
+        )
         self._setpoint = self.create_publisher(TwistStamped, "vpc/setpoint", COMMAND_QOS)
         self._thrust = self.create_publisher(WrenchStamped, "vpc/thrust", COMMAND_QOS)
         self._cost = self.create_publisher(Float64, "vpc/cost", COMMAND_QOS)
@@ -136,8 +143,10 @@ class VpcAvoiderNode(Node):
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
         self._last_mode = ""
         self._last_step = -float("inf")
-        self.create_timer(self.settings.solver.sample_time_s, self._on_timer)
-        self.create_timer(1.0, self._publish_diagnostics)
+        self.create_timer(
+            self.settings.solver.sample_time_s, guarded(self, self._on_timer, self.counters)
+        )
+        diagnostics_timer(self, self._publish_diagnostics, self.counters)
         self.get_logger().info(
             f"VPC ready (compiled: {self.avoider.solver.compiled}, N = "
             f"{self.settings.solver.horizon}, Ts = {self.settings.solver.sample_time_s} s)"
@@ -323,19 +332,25 @@ class VpcAvoiderNode(Node):
             else math.nan
         )
         stale = self.counters["stale_state_steps"]
-        level = (
-            DiagnosticStatus.OK if solver.failures == 0 and stale == 0 else DiagnosticStatus.WARN
-        )
+        bad = solver.failures + stale + self.counters["callback_errors"]
+        level = DiagnosticStatus.OK if bad == 0 else DiagnosticStatus.WARN
+        message = self.avoider.mode.value
+        if waiting_for_clock(self):  # sim time without /clock: the control timer stands still
+            level, message = DiagnosticStatus.ERROR, "waiting for /clock (use_sim_time is true)"
+            self.get_logger().warning(
+                "use_sim_time is true but no /clock has arrived: no commands are published",
+                throttle_duration_sec=5.0,
+            )
         values = {
             **self.counters,
             "mode": self.avoider.mode.value,
             "solver_failures": solver.failures,
+            "features_rejected_by_avoider": self.avoider.counters.rejected_features,
+            "states_rejected_by_avoider": self.avoider.counters.rejected_states,
             "last_solve_ms": f"{solve_ms:.3f}",
             "compiled": self.avoider.solver.compiled,
         }
-        self._diagnostics.publish(
-            diagnostic_array(self, "vpc", level, self.avoider.mode.value, values)
-        )
+        self._diagnostics.publish(diagnostic_array(self, "vpc", level, message, values))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -34,8 +34,8 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "bounds.sigma_max": ("rad", "upper colatitude bound, eq. (24a)", 1e-3, PI),
     "bounds.gamma_min": ("rad", "lower azimuth bound over the horizon (−inf: none)", None, None),
     "bounds.gamma_max": ("rad", "upper azimuth bound over the horizon (inf: none)", None, None),
-    "bounds.thrust_min_n": ("N", "lower thrust command bound, eq. (24b)", 0.0, 1e4),
-    "bounds.thrust_max_n": ("N", "upper thrust command bound, eq. (24b)", 0.0, 1e4),
+    "bounds.thrust_min_ratio": ("", "lower thrust bound / hover thrust m g, eq. (24b)", 0.0, 5.0),
+    "bounds.thrust_max_ratio": ("", "upper thrust bound / hover thrust m g, eq. (24b)", 0.0, 5.0),
     "bounds.yaw_rate_cmd_min": (
         "rad/s",
         "lower yaw-rate command bound (FRD), eq. (24b)",
@@ -68,6 +68,12 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "solver.mode": ("", "'converged' (KKT ≤ tolerance) or 'rti' (one iteration)", None, None),
     "solver.kkt_tolerance": ("", "KKT tolerance of the converged mode", 1e-12, 1.0),
     "solver.max_iterations": ("", "SQP iteration limit of the converged mode", 1, 100),
+    "solver.globalization": (
+        "",
+        "'line_search' (backtracking on J + μ·violation) or 'none' (full Gauss–Newton steps)",
+        None,
+        None,
+    ),
     "avoidance.reference_mode": (
         "",
         "'first_detection' (mirror s* to the object's side) or 'fixed'",
@@ -94,6 +100,12 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "avoidance.lost_feature_timeout_s": ("s", "predict a lost feature this long", 0.0, 60.0),
     "avoidance.on_feature_lost": ("", "'hold' (stop and wait) or 'resume'", None, None),
     "avoidance.rearm_delay_s": ("s", "detections ignored this long after RESUME", 0.0, 1e4),
+    "avoidance.max_feature_lead_s": (
+        "s",
+        "features stamped further ahead of the state are rejected",
+        0.0,
+        60.0,
+    ),
     "avoidance.heading_gain": ("1/s", "cruise/resume heading loop gain", 1e-3, 100.0),
     "avoidance.altitude_gain": ("1/s", "cruise/resume altitude loop gain", 1e-3, 100.0),
     "avoidance.vertical_speed_gain": (

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from spherical_vpc_ros.core.errors import ConfigError
 from spherical_vpc_ros.sim.report import (
     default_scenario_dir,
     load_scenarios,
@@ -224,7 +225,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``svpc_sim``."""
     args = build_parser().parse_args(argv)
-    return int(args.func(args))
+    try:
+        return int(args.func(args))
+    except ConfigError as error:  # a bad scenario or setting: say what and where, no traceback
+        print(f"svpc_sim: error: {error}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

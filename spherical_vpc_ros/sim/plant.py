@@ -15,14 +15,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from spherical_vpc_ros.core.types import FloatArray
+from spherical_vpc_ros.core.vehicle import DEFAULT_GRAVITY_MPS2, DEFAULT_MASS_KG
 
 
 @dataclass(frozen=True)
 class PlantParameters:
     """Physical constants of the simulated aircraft."""
 
-    mass_kg: float = 0.71
-    gravity_mps2: float = 9.81
+    mass_kg: float = DEFAULT_MASS_KG
+    gravity_mps2: float = DEFAULT_GRAVITY_MPS2
     yaw_damping: float = 5.9  # λ (eq. 10)
     attitude_time_constant_s: float = 0.08  # first-order roll/pitch response
     max_tilt_rad: float = math.radians(25.0)

@@ -11,7 +11,6 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Literal
 
-import numpy as np
 import yaml
 
 from spherical_vpc_ros.core.errors import ConfigError
@@ -65,6 +64,10 @@ class SensorSpec:
     detect_after_s: float = 0.0  # the object is first seen at this time
     camera: CameraSpec = field(default_factory=CameraSpec)
 
+    def __post_init__(self) -> None:
+        if self.mode not in ("virtual", "camera"):
+            raise ConfigError(f"sensor.mode = {self.mode!r}: allowed 'virtual' or 'camera'")
+
 
 @dataclass(frozen=True)
 class MocapSpec:
@@ -116,15 +119,13 @@ class Scenario:
         if self.object.safety_radius_m <= 0:
             raise ConfigError("object.safety_radius_m must be > 0")
 
-    @property
-    def object_speed(self) -> float:
-        """‖v_object‖ (m/s)."""
-        return float(np.linalg.norm(self.object.velocity_ned))
-
 
 def _build(cls: type, data: dict[str, Any], where: str) -> Any:
     known = {f.name: f for f in fields(cls)}
     kwargs: dict[str, Any] = {}
+    if data is not None and not isinstance(data, dict):
+        section = where.rstrip(".") or "the scenario"
+        raise ConfigError(f"{section} must be a mapping of keys, got {data!r}")
     for key, value in (data or {}).items():
         name = key[:-4] if key.endswith("_deg") else key
         if name not in known:
@@ -136,22 +137,50 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
             value = _build(type(default), value, f"{where}{name}.")
         elif key.endswith("_deg"):
             value = math.radians(float(value))
-        elif isinstance(default, tuple):
-            value = tuple(float(v) for v in value)
-            if len(value) != len(default):
-                raise ConfigError(f"{where}{key} needs {len(default)} numbers")
-        elif isinstance(default, float) and value is not None:
-            value = float(value)
+        else:
+            value = _scalar(value, default, f"{where}{key}")
         kwargs[name] = value
     return cls(**kwargs)
 
 
+def _scalar(value: Any, default: Any, key: str) -> Any:
+    """Convert one value to the type of its default, or say which key is wrong and why."""
+    try:
+        if isinstance(default, tuple):
+            converted = tuple(float(v) for v in value)
+            if len(converted) != len(default):
+                raise ConfigError(f"{key} needs {len(default)} numbers, got {value!r}")
+            return converted
+        if isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ConfigError(f"{key} = {value!r}: expected true or false")
+            return value
+        if isinstance(default, int) and not isinstance(default, bool):
+            if isinstance(value, bool) or int(value) != float(value):
+                raise ConfigError(f"{key} = {value!r}: expected an integer")
+            return int(value)
+        if isinstance(default, float) or (default is None and isinstance(value, int | float)):
+            return None if value is None else float(value)
+        if isinstance(default, str) and not isinstance(value, str):
+            raise ConfigError(f"{key} = {value!r}: expected a string")
+    except ConfigError:
+        raise
+    except (TypeError, ValueError):
+        raise ConfigError(f"{key} = {value!r}: expected {type(default).__name__}") from None
+    return value
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario YAML."""
-    with open(path, encoding="utf-8") as stream:
-        data = yaml.safe_load(stream) or {}
-    data.setdefault("name", Path(path).stem)
-    return _build(Scenario, data, "")
+    try:
+        with open(path, encoding="utf-8") as stream:
+            data = yaml.safe_load(stream) or {}
+        if not isinstance(data, dict):
+            raise ConfigError(f"the file must hold a mapping of keys, got {data!r}")
+        data.setdefault("name", Path(path).stem)
+        return _build(Scenario, data, "")
+    except (ConfigError, yaml.YAMLError, TypeError, ValueError) as error:
+        raise ConfigError(f"scenario file {path}: {error}") from None
 
 
 def scenario_from_dict(data: dict[str, Any]) -> Scenario:

@@ -74,7 +74,11 @@ class DetectorSettings:
             (0 <= self.forgetting < 1, "forgetting", "[0, 1)"),
             (0 <= self.evidence_bias < self.snr_clip, "evidence_bias", "[0, snr_clip)"),
             (len(self.velocities) >= 1, "velocities", "at least one branch"),
-            (self.detection_threshold > 0, "detection_threshold", "> 0"),
+            (
+                self.detection_threshold > self.snr_clip - self.evidence_bias,
+                "detection_threshold",
+                "> snr_clip − evidence_bias (so one frame of clutter is never confirmed)",
+            ),
             (self.max_candidates >= 1, "max_candidates", "≥ 1"),
             (self.gate_px > 0, "gate_px", "> 0"),
             (self.max_missed_frames >= 0, "max_missed_frames", "≥ 0"),

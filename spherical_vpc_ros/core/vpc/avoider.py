@@ -1,6 +1,7 @@
 """The avoider: mode logic CRUISE → AVOID → RESUME around the VPC solver (paper §IV-A).
 
-* CRUISE – no object: hold the flight condition (heading, altitude, forward speed).
+* CRUISE – no object: hold the flight condition (heading, altitude, forward speed) captured
+  at the first state, or the one RESUME returned to; drift from it is corrected.
 * AVOID – the object is seen: after ``engage_window_s`` of detections the references s* are
   chosen on one side (σ* ≠ π/2 mirrored to the object's vertical side, |γ*| ≥ π/2 for a
   divergent spiral), ψ* is the heading at detection, and the VPC flies the spiral. The
@@ -115,7 +116,10 @@ class VpcAvoider:
         if not state.is_finite():
             self.counters.rejected_states += 1
             return self._safe_repeat(state, "state_rejected")
-        if feature is not None and not feature.is_valid():
+        if feature is not None and (
+            not feature.is_valid()
+            or feature.time_s > state.time_s + self.settings.avoidance.max_feature_lead_s
+        ):  # invalid, or stamped in the future: it would mask every later feature
             self.counters.rejected_features += 1
             feature = None
         if self.hold is None:
@@ -130,11 +134,14 @@ class VpcAvoider:
         ):
             self.mode = Mode.CRUISE
             events.append("rearmed")
-        if self.mode is Mode.CRUISE:
-            self.hold = self._capture(state)
-            if fresh and feature is not None and self._window_complete(state, feature):
-                self._engage(state, feature)
-                events.append("engaged")
+        if (
+            self.mode is Mode.CRUISE
+            and fresh
+            and feature is not None
+            and self._window_complete(state, feature)
+        ):
+            self._engage(state, feature)
+            events.append("engaged")
         if self.mode in (Mode.AVOID, Mode.HOLD):
             output = self._avoid(state, feature if fresh else None, events)
         else:
@@ -223,7 +230,7 @@ class VpcAvoider:
         if predicted:
             self.counters.predicted_features += 1
         x0 = np.array([state.yaw, state.v_down, state.yaw_rate, *self._predicted])
-        result = self.solver.solve(x0, self.reference)
+        result = self.solver.solve(x0, self.reference, forward_speed=state.v_forward)
         if result.ok and result.cost > a.stop_threshold:
             self._armed = True
         elapsed = state.time_s - self._engaged_at
@@ -276,7 +283,7 @@ class VpcAvoider:
         sigma_dot, gamma_dot = reduced_feature_rates(
             sigma,
             gamma,
-            v_x=m.forward_speed_mps,
+            v_x=state.v_forward,
             v_z=state.v_down,
             omega_z=state.yaw_rate,
             range_m=m.reference_range_m,
@@ -304,7 +311,7 @@ class VpcAvoider:
         return AvoiderOutput(
             state.time_s,
             self.mode,
-            float(np.clip(thrust, b.thrust_min_n, b.thrust_max_n)),
+            float(np.clip(thrust, *self.settings.thrust_bounds_n)),
             float(np.clip(yaw_rate, b.yaw_rate_cmd_min, b.yaw_rate_cmd_max)),
             target.forward_speed,
             0.0,

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from spherical_vpc_ros.core.angles import wrap_symbolic
 from spherical_vpc_ros.core.vpc.model import N_MODEL_PARAMETERS, model_parameter_vector, rk4_step
 from spherical_vpc_ros.core.vpc.settings import N_CONTROLS, N_STATES, VpcSettings
 
@@ -70,6 +71,7 @@ class ParameterLayout:
         """
         s = self.settings
         b = s.bounds
+        thrust_min, thrust_max = s.thrust_bounds_n
         values = {
             "x0": x0,
             "x_ref": x_ref,
@@ -80,8 +82,8 @@ class ParameterLayout:
             "u_ref": (s.model.hover_thrust_n, 0.0),
             "x_lb": (b.v_z_min, b.omega_z_min, b.sigma_min, b.gamma_min),
             "x_ub": (b.v_z_max, b.omega_z_max, b.sigma_max, b.gamma_max),
-            "u_lb": (b.thrust_min_n, b.yaw_rate_cmd_min),
-            "u_ub": (b.thrust_max_n, b.yaw_rate_cmd_max),
+            "u_lb": (thrust_min, b.yaw_rate_cmd_min),
+            "u_ub": (thrust_max, b.yaw_rate_cmd_max),
         }
         out = np.empty(N_PARAMETERS)
         for name, (start, stop) in _SLICES.items():
@@ -94,14 +96,10 @@ def _part(P: ca.SX, name: str) -> ca.SX:
     return P[start:stop]
 
 
-def _wrap(angle: ca.SX) -> ca.SX:
-    return ca.atan2(ca.sin(angle), ca.cos(angle))
-
-
 def _state_error(x: ca.SX, x_ref: ca.SX) -> ca.SX:
     """x ⊖ x*: wrapped on ψ and γ, plain on v_z, ω_z and σ (σ ∈ [0, π])."""
     d = x - x_ref
-    return ca.vertcat(_wrap(d[0]), d[1], d[2], d[3], _wrap(d[4]))
+    return ca.vertcat(wrap_symbolic(d[0]), d[1], d[2], d[3], wrap_symbolic(d[4]))
 
 
 def _rollout(U: ca.SX, P: ca.SX, settings: VpcSettings) -> tuple[ca.SX, ca.SX, ca.SX]:
@@ -200,11 +198,12 @@ def baseline_bounds(settings: VpcSettings) -> dict[str, np.ndarray]:
     """Numeric lbx/ubx/lbg/ubg of :func:`ipopt_baseline_problem`."""
     N = settings.solver.horizon
     b = settings.bounds
+    thrust_min, thrust_max = settings.thrust_bounds_n
     x_lb = np.clip([b.v_z_min, b.omega_z_min, b.sigma_min, b.gamma_min], -BIG, BIG)
     x_ub = np.clip([b.v_z_max, b.omega_z_max, b.sigma_max, b.gamma_max], -BIG, BIG)
     return {
-        "lbx": np.tile([b.thrust_min_n, b.yaw_rate_cmd_min], N),
-        "ubx": np.tile([b.thrust_max_n, b.yaw_rate_cmd_max], N),
+        "lbx": np.tile([thrust_min, b.yaw_rate_cmd_min], N),
+        "ubx": np.tile([thrust_max, b.yaw_rate_cmd_max], N),
         "lbg": np.tile(x_lb, N),
         "ubg": np.tile(x_ub, N),
     }
@@ -226,8 +225,9 @@ def ipopt_multiple_shooting_problem(settings: VpcSettings) -> tuple[dict[str, ca
     b = settings.bounds
     x_lb = np.clip([-np.inf, b.v_z_min, b.omega_z_min, b.sigma_min, b.gamma_min], -BIG, BIG)
     x_ub = np.clip([np.inf, b.v_z_max, b.omega_z_max, b.sigma_max, b.gamma_max], -BIG, BIG)
-    u_lb = [b.thrust_min_n, b.yaw_rate_cmd_min]
-    u_ub = [b.thrust_max_n, b.yaw_rate_cmd_max]
+    thrust_min, thrust_max = settings.thrust_bounds_n
+    u_lb = [thrust_min, b.yaw_rate_cmd_min]
+    u_ub = [thrust_max, b.yaw_rate_cmd_max]
     x = _part(P, "x0")
     w: list[ca.SX] = []
     g: list[ca.SX] = []

@@ -15,6 +15,11 @@ from typing import Any, Literal
 import yaml
 
 from spherical_vpc_ros.core.errors import ConfigError
+from spherical_vpc_ros.core.vehicle import (
+    DEFAULT_GRAVITY_MPS2,
+    DEFAULT_MASS_KG,
+    hover_thrust_n,
+)
 
 #: State order of the process model (19): x = [ψ, v_z, ω_z, σ, γ].
 STATE_NAMES = ("psi", "v_z", "omega_z", "sigma", "gamma")
@@ -24,6 +29,7 @@ N_STATES = 5
 N_CONTROLS = 2
 
 SolverMode = Literal["converged", "rti"]
+Globalization = Literal["line_search", "none"]
 LostBehaviour = Literal["hold", "resume"]
 ReferenceMode = Literal["first_detection", "fixed"]
 SideSelection = Literal["position", "los_rate"]
@@ -38,8 +44,8 @@ def _require(condition: bool, name: str, allowed: str, value: object) -> None:
 class ModelSettings:
     """Process model (9)–(11), (16)–(17). v_z is positive down (body FRD)."""
 
-    mass_kg: float = 0.71
-    gravity_mps2: float = 9.81
+    mass_kg: float = DEFAULT_MASS_KG
+    gravity_mps2: float = DEFAULT_GRAVITY_MPS2
     yaw_damping: float = 5.9  # λ of eq. (10), 1/s
     reference_range_m: float = 2.0  # r*, used in place of the unknown range
     forward_speed_mps: float = 0.2  # v_x, passed as a parameter (eq. 19 note)
@@ -61,7 +67,7 @@ class ModelSettings:
     @property
     def hover_thrust_n(self) -> float:
         """Thrust that balances gravity, m·g (N)."""
-        return self.mass_kg * self.gravity_mps2
+        return hover_thrust_n(self.mass_kg, self.gravity_mps2)
 
 
 @dataclass(frozen=True)
@@ -91,8 +97,9 @@ class BoundSettings:
     sigma_max: float = math.radians(160.0)
     gamma_min: float = -math.inf
     gamma_max: float = math.inf
-    thrust_min_n: float = 0.8 * 0.71 * 9.81
-    thrust_max_n: float = 1.2 * 0.71 * 9.81
+    # Thrust bounds as fractions of hover thrust m·g, so that they follow the mass.
+    thrust_min_ratio: float = 0.8
+    thrust_max_ratio: float = 1.2
     yaw_rate_cmd_min: float = -0.8
     yaw_rate_cmd_max: float = 0.8
     v_z_min: float = -0.4
@@ -109,7 +116,6 @@ class BoundSettings:
         )
         for lo, hi, name in (
             (self.gamma_min, self.gamma_max, "gamma"),
-            (self.thrust_min_n, self.thrust_max_n, "thrust"),
             (self.yaw_rate_cmd_min, self.yaw_rate_cmd_max, "yaw_rate_cmd"),
             (self.v_z_min, self.v_z_max, "v_z"),
             (self.omega_z_min, self.omega_z_max, "omega_z"),
@@ -120,7 +126,20 @@ class BoundSettings:
                 "min < max",
                 (lo, hi),
             )
-        _require(self.thrust_min_n >= 0, "bounds.thrust_min_n", "≥ 0", self.thrust_min_n)
+        _require(
+            0 <= self.thrust_min_ratio < 1 < self.thrust_max_ratio <= 5,
+            "bounds.thrust_min_ratio/thrust_max_ratio",
+            "0 ≤ min < 1 < max ≤ 5 (fractions of hover thrust: they must bracket hover)",
+            (self.thrust_min_ratio, self.thrust_max_ratio),
+        )
+        # Hover with no yaw rate and no vertical speed must stay admissible: the cruise and
+        # hold loops command it, and a bound that excludes it pins the command off zero.
+        for lo, hi, name in (
+            (self.yaw_rate_cmd_min, self.yaw_rate_cmd_max, "yaw_rate_cmd"),
+            (self.v_z_min, self.v_z_max, "v_z"),
+            (self.omega_z_min, self.omega_z_max, "omega_z"),
+        ):
+            _require(lo < 0 < hi, f"bounds.{name}_min/max", "min < 0 < max", (lo, hi))
 
 
 @dataclass(frozen=True)
@@ -133,6 +152,7 @@ class SolverSettings:
     mode: SolverMode = "converged"
     kkt_tolerance: float = 1e-6
     max_iterations: int = 15
+    globalization: Globalization = "line_search"  # converged mode: backtracking on a merit
 
     def validate(self) -> None:
         _require(1 <= self.horizon <= 200, "solver.horizon", "1…200", self.horizon)
@@ -146,6 +166,12 @@ class SolverSettings:
         _require(0 < self.kkt_tolerance < 1, "solver.kkt_tolerance", "(0, 1)", self.kkt_tolerance)
         _require(
             1 <= self.max_iterations <= 100, "solver.max_iterations", "1…100", self.max_iterations
+        )
+        _require(
+            self.globalization in ("line_search", "none"),
+            "solver.globalization",
+            "'line_search' or 'none'",
+            self.globalization,
         )
 
 
@@ -164,6 +190,7 @@ class AvoidanceSettings:
     lost_feature_timeout_s: float = 0.5  # predict the feature with the model this long
     on_feature_lost: LostBehaviour = "hold"
     rearm_delay_s: float = 5.0  # after RESUME, ignore detections this long
+    max_feature_lead_s: float = 0.5  # features stamped further ahead of the state: rejected
     # Cruise / resume: hold the pre-detection heading, altitude and forward speed.
     heading_gain: float = 1.0  # yaw-rate command per rad of heading error, 1/s
     altitude_gain: float = 1.0  # v_z reference per m of altitude error, 1/s
@@ -203,6 +230,7 @@ class AvoidanceSettings:
             "lost_feature_timeout_s",
             "rearm_delay_s",
             "engage_window_s",
+            "max_feature_lead_s",
         ):
             value = getattr(self, name)
             _require(value >= 0 and math.isfinite(value), f"avoidance.{name}", "≥ 0 s", value)
@@ -230,13 +258,12 @@ class VpcSettings:
     def __post_init__(self) -> None:
         for part in (self.model, self.cost, self.bounds, self.solver, self.avoidance):
             part.validate()
+
+    @property
+    def thrust_bounds_n(self) -> tuple[float, float]:
+        """(u_T min, u_T max) of (24b) in N: the bound ratios times hover thrust."""
         hover = self.model.hover_thrust_n
-        _require(
-            self.bounds.thrust_min_n < hover < self.bounds.thrust_max_n,
-            "bounds.thrust_min_n/thrust_max_n",
-            f"must bracket hover thrust m·g = {hover:.3f} N",
-            (self.bounds.thrust_min_n, self.bounds.thrust_max_n),
-        )
+        return self.bounds.thrust_min_ratio * hover, self.bounds.thrust_max_ratio * hover
 
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None) -> VpcSettings:

@@ -4,7 +4,10 @@ Modes
 -----
 ``converged``
     Iterate until the KKT residual of the NLP (stationarity from the QP multipliers and
-    primal infeasibility) is ≤ ``kkt_tolerance``, or ``max_iterations``.
+    primal infeasibility) is ≤ ``kkt_tolerance``, or ``max_iterations``. With
+    ``globalization = line_search`` (default) each Gauss–Newton step is backtracked until the
+    exact-penalty merit J + μ·(largest bound violation) does not increase, so that a start far
+    from the reference (where the linearisation is poor) cannot make the iterates diverge.
 ``rti``
     Real-time iteration: one Gauss–Newton step per control step from the shifted plan.
 
@@ -43,6 +46,13 @@ SolveStatus = Literal[
 ]
 #: A QP solution may violate its own constraints by this much (numerical noise) and pass.
 QP_FEASIBILITY_TOLERANCE = 1e-6
+#: Weight μ of the bound violation in the line search's merit J + μ·violation. An exact
+#: penalty needs μ above the largest constraint multiplier; on this problem they reach
+#: ≈ 10², so 10⁴ makes feasibility come first, then cost. Violations below the QP
+#: feasibility tolerance count as zero (numerical noise must not block convergence).
+MERIT_PENALTY = 1e4
+#: Backtracking halves the step at most this many times.
+MAX_BACKTRACKS = 8
 
 
 @dataclass(frozen=True)
@@ -72,6 +82,7 @@ class SolverCounters:
     failures: int = 0
     fallbacks_shifted: int = 0
     fallbacks_hold: int = 0
+    backtracks: int = 0  # step halvings by the line search
     by_status: dict[str, int] = field(default_factory=dict)
 
 
@@ -115,6 +126,10 @@ class VpcSolver:
         self._evaluate = _BufferedCall(built.evaluation, [self._controls, self._parameters])
         self.counters = SolverCounters()
         self.reset()
+
+    def reset_counters(self) -> None:
+        """Zero the diagnostics counters (e.g. between independent simulation runs)."""
+        self.counters = SolverCounters()
 
     def update_settings(self, settings: VpcSettings) -> None:
         """Take new weights, bounds and model constants (same structure) without rebuilding."""
@@ -179,7 +194,12 @@ class VpcSolver:
             ):
                 status = "qp_failed"
                 break
-            self._controls[:] = controls_next
+            if settings.mode == "converged" and settings.globalization == "line_search":
+                if not self._line_search(controls_next):
+                    status = "qp_failed"
+                    break
+            else:
+                self._controls[:] = controls_next
             if settings.mode == "rti":
                 status = "rti"
                 break
@@ -214,6 +234,38 @@ class VpcSolver:
             kkt,
             time.perf_counter() - start,
         )
+
+    def _merit(self) -> float:
+        """J + μ·violation of the plan in ``self._controls`` (inf if it cannot be evaluated)."""
+        evaluated = self._evaluate()
+        if evaluated is None:
+            return np.inf
+        _, cost, violation = evaluated
+        excess = max(0.0, float(violation[0]) - QP_FEASIBILITY_TOLERANCE)
+        merit = float(cost[0]) + MERIT_PENALTY * excess
+        return merit if np.isfinite(merit) else np.inf
+
+    def _line_search(self, controls_next: np.ndarray) -> bool:
+        """Backtrack from the full step U → ``controls_next`` until the merit does not grow.
+
+        Leaves the accepted plan in ``self._controls`` (the current one if no step length
+        helps); False if the current plan cannot even be evaluated (the caller falls back).
+        """
+        current = self._controls.copy()
+        merit_now = self._merit()
+        step = controls_next - current
+        alpha = 1.0
+        for _ in range(MAX_BACKTRACKS):
+            self._controls[:] = current + alpha * step
+            merit = self._merit()
+            if merit <= merit_now + 1e-12 * (1.0 + abs(merit_now)):
+                return True
+            alpha *= 0.5
+            self.counters.backtracks += 1
+        # No step length decreases the merit: keep the plan. The KKT test then tells a
+        # minimum (converged) from a bad step (max_iterations, a counted fallback).
+        self._controls[:] = current
+        return bool(np.isfinite(merit_now))
 
     def _count(self, status: str) -> None:
         self.counters.by_status[status] = self.counters.by_status.get(status, 0) + 1
