@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -54,9 +55,34 @@ def test_static_object_keeps_the_safety_sphere_and_stops(name):
     assert m["solver_failures"] == 0
 
 
-def test_larger_threshold_stops_earlier():
-    """Figs. 5 and 6 differ only in ε (0.6 vs 0.8): the larger ε stops no later."""
-    assert _run("fig6").metrics["stop_time_s"] <= _run("fig5").metrics["stop_time_s"]
+def _first_crossing(t: np.ndarray, cost: np.ndarray, epsilon: float, engaged: float) -> float:
+    """The stop rule written out: the first J_OPT ≤ ε after J has been above ε, at least
+    ``min_avoid_time_s`` (2 s) after engaging."""
+    armed = False
+    for time_s, j in zip(t, cost, strict=True):
+        if not np.isfinite(j):
+            continue
+        armed = armed or j > epsilon
+        if armed and time_s - engaged >= 2.0 and j <= epsilon:
+            return float(time_s)
+    raise AssertionError(f"J_OPT never fell below {epsilon}")
+
+
+def test_stop_fires_at_the_first_crossing_of_epsilon():
+    """Figs. 5 and 6 differ only in ε (0.6 vs 0.8). A run that never stops (ε tiny) gives the
+    J_OPT series; each figure must stop exactly where that series first crosses its ε, and
+    the crossing of 0.8 comes strictly before that of 0.6 on this encounter."""
+    scenario = load_scenario(SCENARIOS / "fig5.yaml")
+    never = scenario.vpc.with_overrides(avoidance={"stop_threshold": 1e-9})
+    key = never
+    _solvers.setdefault(key, VpcSolver(key))
+    endless = run_scenario(replace(scenario, vpc=never), solver=_solvers[key])
+    t, cost = endless.series["t"], endless.series["cost"]
+    engaged = endless.metrics["engaged_time_s"]
+    expected = {eps: _first_crossing(t, cost, eps, engaged) for eps in (0.6, 0.8)}
+    assert expected[0.8] < expected[0.6]
+    assert _run("fig5").metrics["stop_time_s"] == pytest.approx(expected[0.6], abs=1e-6)
+    assert _run("fig6").metrics["stop_time_s"] == pytest.approx(expected[0.8], abs=1e-6)
 
 
 def test_dynamic_objects_keep_the_safety_sphere(capsys):
@@ -86,7 +112,8 @@ def test_same_seed_same_metrics_other_seed_other_noise():
 
 
 def test_plant_step_is_converged():
-    """The simulator's 2 ms step agrees with a 0.2 ms step to 1e-4 over 5 s of manoeuvring."""
+    """The simulator's 2 ms step agrees with a 0.2 ms step over 5 s of manoeuvring: to 1e-3
+    in position (m) and velocity (m/s) — measured 4.5e-4 and 4.0e-4 — and 1e-5 rad in yaw."""
 
     def fly(step_s: float) -> PlantState:
         state = PlantState(velocity=np.array([0.2, 0.0, 0.0]))
@@ -104,7 +131,7 @@ def test_plant_step_is_converged():
     coarse, fine = fly(0.002), fly(0.0002)
     assert np.allclose(coarse.position, fine.position, atol=1e-3)
     assert np.allclose(coarse.velocity, fine.velocity, atol=1e-3)
-    assert abs(coarse.yaw - fine.yaw) < 1e-4
+    assert abs(coarse.yaw - fine.yaw) < 1e-5
 
 
 def test_scenario_files_refuse_unknown_keys(tmp_path: Path):
@@ -114,3 +141,18 @@ def test_scenario_files_refuse_unknown_keys(tmp_path: Path):
     bad.write_text("duration_s: 10\nobject:\n  positon_ned: [0, 0, 0]\n")
     with pytest.raises(ConfigError, match="positon_ned"):
         load_scenario(bad)
+
+
+def test_position_rule_flies_into_the_oblique_crossing_object_and_los_rate_does_not():
+    """README claim: on the 0.2 m/s oblique crossing (fig. 8), the paper's position rule
+    turns into the object's path (inside the 0.5 m sphere); the line-of-sight-rate rule
+    keeps clear by more than a metre."""
+    scenario = load_scenario(SCENARIOS / "fig8_oblique_v020.yaml")
+    ranges = {}
+    for rule in ("position", "los_rate"):
+        vpc = scenario.vpc.with_overrides(avoidance={"side_selection": rule})
+        _solvers.setdefault(vpc, VpcSolver(vpc))
+        ranges[rule] = run_scenario(replace(scenario, vpc=vpc), solver=_solvers[vpc]).metrics[
+            "min_range_m"
+        ]
+    assert ranges["position"] < 0.5 < 1.0 < ranges["los_rate"], ranges

@@ -56,10 +56,10 @@ def test_graph_avoids_and_stops(demo_run):
     _, summary, stdout = demo_run
     assert summary["violated_safety"] is False
     assert summary["stop_time_s"] is not None and summary["engaged_time_s"] is not None
-    assert summary["modes"][:3] == ["cruise", "avoid", "resume"] or summary["modes"][-2:] == [
-        "avoid",
-        "resume",
-    ]
+    # The node publishes the safe hold until the first state arrives; after it, exactly
+    # one avoidance and one stop.
+    modes = [m for m in summary["modes"] if m != "hold_no_state"]
+    assert modes[:3] == ["cruise", "avoid", "resume"], summary["modes"]
     assert "messages recorded per topic" in stdout
 
 

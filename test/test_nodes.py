@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import (
     PointStamped,
     PoseStamped,
@@ -84,6 +85,7 @@ def test_vpc_avoider_node(ros_node, node_process):
     thrusts = Inbox(ros_node, WrenchStamped, "vpc/thrust")
     modes = Inbox(ros_node, String, "vpc/mode", LATCHED_QOS)
     marker_arrays = Inbox(ros_node, MarkerArray, "vpc/markers")
+    diagnostics = Inbox(ros_node, DiagnosticArray, "/diagnostics")
     state_pub = ros_node.create_publisher(Odometry, "state", SENSOR_PUB_QOS)
     feature_pub = ros_node.create_publisher(Vector3Stamped, "feature", COMMAND_QOS)
     assert wait_for_subscribers(ros_node, [state_pub, feature_pub])
@@ -143,6 +145,15 @@ def test_vpc_avoider_node(ros_node, node_process):
     count = len(setpoints.messages)
     assert spin_until(ros_node, lambda: len(setpoints.messages) > count + 3, 10, step=feed)
     assert process.poll() is None
+
+    def rejected_features() -> int:
+        for array in reversed(diagnostics.messages):
+            values = {kv.key: kv.value for kv in array.status[0].values}
+            if "features_rejected" in values:
+                return int(values["features_rejected"])
+        return 0
+
+    assert spin_until(ros_node, lambda: rejected_features() >= 1, 5, step=feed)
     # A parameter change that breaks the settings is refused with a reason …
     result = _set_parameter(
         ros_node,

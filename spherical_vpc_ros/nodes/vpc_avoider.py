@@ -50,6 +50,7 @@ from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     LATCHED_QOS,
     SENSOR_QOS,
+    clock_seconds,
     diagnostic_array,
     diagnostics_timer,
     guarded,
@@ -166,6 +167,15 @@ class VpcAvoiderNode(Node):
         except GeometryError as error:
             self.counters["features_rejected"] += 1
             self.get_logger().warning(f"feature rejected: {error}", throttle_duration_sec=1.0)
+            return
+        now = clock_seconds(self)
+        lead = self.settings.avoidance.max_feature_lead_s
+        if now is not None and feature.time_s > now + lead:  # would mask every later feature
+            self.counters["features_rejected"] += 1
+            self.get_logger().warning(
+                f"feature stamped {feature.time_s - now:.3g} s in the future rejected",
+                throttle_duration_sec=1.0,
+            )
             return
         self.counters["features"] += 1
         self._feature = feature

@@ -1,0 +1,206 @@
+"""Seed the errors the tests are meant to catch, one at a time, and check each is killed.
+
+Each mutation edits one line of the package (sign flips in eqs. 9–11 and 16–17, a removed
+wrap, anti-windup off, a bound dropped, the review's robustness fixes undone), runs the
+tests that guard it, and restores the file. A mutation *survives* when those tests still
+pass: the suite cannot see that error. Run from the repository root after ``make test``:
+
+    .venv/bin/python benchmarks/seeded_mutations.py [--only NAME]
+
+Last line: ``killed=<k> survived=<s> total=<n>``. Takes a few minutes (the compiled VPC is
+rebuilt for every mutation of the OCP, ≈ 4 s each).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+PKG = "spherical_vpc_ros"
+VPC_TESTS = ["test/test_vpc.py", "test/test_vpc_oracles.py", "test/test_robustness_core.py"]
+
+
+@dataclass(frozen=True)
+class Mutation:
+    name: str
+    path: str
+    old: str
+    new: str
+    tests: tuple[str, ...]
+
+
+MUTATIONS = [
+    Mutation(
+        "eq9_thrust_sign",
+        f"{PKG}/core/vpc/model.py",
+        "gravity - u[0] / mass,",
+        "gravity + u[0] / mass,",
+        tuple(VPC_TESTS),
+    ),
+    Mutation(
+        "eq10_damping_sign",
+        f"{PKG}/core/vpc/model.py",
+        "-lam * omega_z + lam * u[1],",
+        "lam * omega_z + lam * u[1],",
+        tuple(VPC_TESTS),
+    ),
+    Mutation(
+        "eq11_yaw_rate_sign",
+        f"{PKG}/core/vpc/model.py",
+        "    return ca.vertcat(\n        omega_z,",
+        "    return ca.vertcat(\n        -omega_z,",
+        tuple(VPC_TESTS),
+    ),
+    Mutation(
+        "eq16_v_z_sign",
+        f"{PKG}/core/vpc/model.py",
+        "+ ca.sin(sigma) * v_z) / r_star",
+        "- ca.sin(sigma) * v_z) / r_star",
+        tuple(VPC_TESTS),
+    ),
+    Mutation(
+        "eq16_v_x_sign",
+        f"{PKG}/core/vpc/model.py",
+        "(-ca.cos(sigma) * ca.cos(gamma) * v_x",
+        "(ca.cos(sigma) * ca.cos(gamma) * v_x",
+        tuple(VPC_TESTS),
+    ),
+    Mutation(
+        "eq17_omega_sign",
+        f"{PKG}/core/vpc/model.py",
+        "/ (r_star * ca.sin(sigma)) - omega_z,",
+        "/ (r_star * ca.sin(sigma)) + omega_z,",
+        tuple(VPC_TESTS),
+    ),
+    Mutation(
+        "eq17_v_x_sign",
+        f"{PKG}/core/vpc/model.py",
+        "ca.sin(gamma) * v_x / (r_star",
+        "-ca.sin(gamma) * v_x / (r_star",
+        tuple(VPC_TESTS),
+    ),
+    Mutation(
+        "gamma_wrap_removed",
+        f"{PKG}/core/vpc/ocp.py",
+        "d[3], wrap_symbolic(d[4]))",
+        "d[3], d[4])",
+        tuple(VPC_TESTS),
+    ),
+    Mutation(
+        "psi_wrap_removed",
+        f"{PKG}/core/vpc/ocp.py",
+        "ca.vertcat(wrap_symbolic(d[0]), d[1]",
+        "ca.vertcat(d[0], d[1]",
+        tuple(VPC_TESTS),
+    ),
+    Mutation(
+        "sigma_bound_dropped",
+        f"{PKG}/core/vpc/ocp.py",
+        '"x_lb": (b.v_z_min, b.omega_z_min, b.sigma_min, b.gamma_min),',
+        '"x_lb": (b.v_z_min, b.omega_z_min, -BIG, b.gamma_min),',
+        tuple(VPC_TESTS),
+    ),
+    Mutation(
+        "yaw_rate_bound_dropped",
+        f"{PKG}/core/vpc/ocp.py",
+        '"u_ub": (thrust_max, b.yaw_rate_cmd_max),',
+        '"u_ub": (thrust_max, BIG),',
+        tuple(VPC_TESTS),
+    ),
+    Mutation(
+        "anti_windup_off",
+        f"{PKG}/core/lqri.py",
+        "        if not deepening:\n",
+        "        if True:\n",
+        ("test/test_lqri.py", "test/test_robustness_core.py"),
+    ),
+    Mutation(
+        "ekf_tilt_ignored",
+        f"{PKG}/core/estimation.py",
+        "thrust_n * tilt_cosine / s.mass_kg",
+        "thrust_n / s.mass_kg",
+        ("test/test_estimation.py", "test/test_robustness_core.py"),
+    ),
+    Mutation(
+        "ekf_gate_off",
+        f"{PKG}/core/estimation.py",
+        "if not self.ekf.innovation_nis(p, yaw) <= s.innovation_gate:",
+        "if False:",
+        ("test/test_robustness_core.py",),
+    ),
+    Mutation(
+        "quaternion_overflow_back",
+        f"{PKG}/core/frames.py",
+        "    q = q / largest\n",
+        "",
+        ("test/test_robustness_core.py", "test/test_nodes_fuzz.py"),
+    ),
+    Mutation(
+        "lateral_thrust_check_off",
+        f"{PKG}/nodes/lateral_controller.py",
+        "if 0.0 <= thrust <= self._max_thrust():",
+        "if True:",
+        ("test/test_nodes_fuzz.py",),
+    ),
+    Mutation(
+        "future_feature_accepted",
+        f"{PKG}/core/vpc/avoider.py",
+        "or feature.time_s > state.time_s + self.settings.avoidance.max_feature_lead_s",
+        "or False",
+        ("test/test_robustness_core.py",),
+    ),
+]
+
+
+def run(mutation: Mutation) -> tuple[bool, float]:
+    path = REPO / mutation.path
+    original = path.read_text(encoding="utf-8")
+    if original.count(mutation.old) != 1:
+        raise SystemExit(f"{mutation.name}: the seeded line is not unique in {mutation.path}")
+    start = time.perf_counter()
+    try:
+        path.write_text(original.replace(mutation.old, mutation.new), encoding="utf-8")
+        result = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "pytest",
+                "-x",
+                "-q",
+                "-p",
+                "no:cacheprovider",
+                *mutation.tests,
+            ],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+        )
+    finally:
+        path.write_text(original, encoding="utf-8")
+    return result.returncode != 0, time.perf_counter() - start
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", help="run just this mutation")
+    args = parser.parse_args()
+    chosen = [m for m in MUTATIONS if args.only in (None, m.name)]
+    killed = 0
+    for mutation in chosen:
+        dead, seconds = run(mutation)
+        killed += dead
+        print(
+            f"{mutation.name:28s} {'killed' if dead else 'SURVIVED'}  ({seconds:.0f} s)",
+            flush=True,
+        )
+    print(f"killed={killed} survived={len(chosen) - killed} total={len(chosen)}")
+    return 0 if killed == len(chosen) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
