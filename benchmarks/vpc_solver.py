@@ -83,10 +83,25 @@ def ipopt_controller(settings: VpcSettings):
     return step
 
 
-def ipopt_multiple_shooting_controller(settings: VpcSettings):
+#: IPOPT as a user tuning it would run it: the NLP functions JIT-compiled to C (the default
+#: above evaluates them in CasADi's interpreter) and warm-started in primal *and* duals.
+TUNED_IPOPT = {
+    "jit": True,
+    "compiler": "shell",
+    "jit_options": {"flags": ["-O2"], "verbose": False},
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.warm_start_bound_push": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9,
+    "ipopt.mu_init": 1e-4,
+}
+
+
+def ipopt_multiple_shooting_controller(settings: VpcSettings, *, tuned: bool = False):
     nlp, bounds = ipopt_multiple_shooting_problem(settings)
     u_index = bounds.pop("u_index")
-    solver = ca.nlpsol("baseline_ms", "ipopt", nlp, {"print_time": False, "ipopt.print_level": 0})
+    options = {"print_time": False, "ipopt.print_level": 0, **(TUNED_IPOPT if tuned else {})}
+    solver = ca.nlpsol("tuned_ms" if tuned else "baseline_ms", "ipopt", nlp, options)
+    duals: dict[str, np.ndarray] = {}
     layout = ParameterLayout(settings)
     plant = discrete_model(settings.solver.sample_time_s, settings.solver.rk4_substeps)
     theta = model_parameter_vector(settings.model)
@@ -102,8 +117,11 @@ def ipopt_multiple_shooting_controller(settings: VpcSettings):
                 xk = np.asarray(plant(xk, hold, theta)).ravel()
                 guess += [hold, xk]
             guess = np.concatenate(guess)
-        solution = solver(x0=guess, p=layout.pack(x, X_REFERENCE), **bounds)
+        solution = solver(x0=guess, p=layout.pack(x, X_REFERENCE), **bounds, **duals)
         w = np.asarray(solution["x"]).ravel()
+        if tuned:  # the multipliers are the next step's dual warm start
+            duals["lam_x0"] = np.asarray(solution["lam_x"]).ravel()
+            duals["lam_g0"] = np.asarray(solution["lam_g"]).ravel()
         guess = np.concatenate([w[stride:], w[-stride:]])  # shift controls and states
         return w[u_index[:2]], float(solution["f"])
 
@@ -151,10 +169,14 @@ def main() -> None:
     print(f"{'controller':<28} {'median µs':>12} {'p99 µs':>12} {'closed-loop ΣJ':>16}")
     times_i, states_i, cost_i = closed_loop(ipopt_controller(settings), settings)
     times_m, states_m, cost_m = closed_loop(ipopt_multiple_shooting_controller(settings), settings)
+    times_t, states_t, cost_t = closed_loop(
+        ipopt_multiple_shooting_controller(settings, tuned=True), settings
+    )
     times_c, states_c, cost_c = closed_loop(converged_step, settings)
     times_r, states_r, cost_r = closed_loop(rti_step, settings)
     med_single, _ = summary("ipopt single shooting", times_i, cost_i)
     med_multi, _ = summary("ipopt multiple shooting", times_m, cost_m)
+    med_t, _ = summary("ipopt jit + dual warm start", times_t, cost_t)
     med_c, _ = summary("vpc converged (KKT 1e-6)", times_c, cost_c)
     med_r, _ = summary("vpc real-time iteration", times_r, cost_r)
     # The baseline is the faster of the two IPOPT formulations (the conservative ratio).
@@ -166,6 +188,11 @@ def main() -> None:
     print(f"max |x_rti − x_converged| over the loop:   {dev_r:.2e}")
     ratio_c, ratio_r = med_i / med_c, med_i / med_r
     print(f"ratio baseline/converged = {ratio_c:.1f}×, baseline/rti = {ratio_r:.1f}×")
+    print(
+        f"against the tuned IPOPT (JIT-compiled C, dual warm start, the fairer comparison): "
+        f"converged {med_t / med_c:.1f}×, rti {med_t / med_r:.1f}×; trajectories within "
+        f"{np.max(np.abs(states_t - states_c)):.2e}"
+    )
     print(f"ratio_converged={ratio_c:.3f} ratio_rti={ratio_r:.3f}")
 
 

@@ -302,7 +302,7 @@ def test_line_search_never_accepts_a_step_that_raises_the_merit():
         start = local._controls.copy()
         merit_start = local._merit()
         local._controls[:] = start
-        assert local._line_search(start + rng.normal(0, 3.0, start.shape))
+        assert local._line_search(start + rng.normal(0, 3.0, start.shape), None) is not None
         assert local._merit() <= merit_start * (1 + 1e-12)
     assert local.counters.backtracks > 0
 
@@ -359,3 +359,32 @@ def test_bad_scenario_files_name_the_file_and_the_key(tmp_path, text, message):
 def test_estimator_settings_refuse_nonsense():
     with pytest.raises(ConfigError, match="innovation_gate"):
         replace(EstimatorSettings(), innovation_gate=0.0)
+
+
+def test_yaw_rate_command_input_tracks_a_step_that_mocap_alone_lags():
+    """README claim (the command-input branch): fed u_ω, the EKF predicts ω with eq. (10)
+    and follows a yaw-rate step better than from mocap yaw alone (measured: RMS error over
+    the 0.5 s transient 0.032 vs 0.046 rad/s)."""
+    lam, rate, u = 5.9, 100.0, 0.8
+    errors = {}
+    for use_input in (False, True):
+        est = MocapEstimator(EstimatorSettings(yaw_noise_rad=0.001))
+        rng = np.random.default_rng(4)
+        yaw = w = 0.0
+        window = []
+        for k in range(1, 301):
+            t = k / rate
+            command = u if t >= 1.0 else 0.0
+            w_next = math.exp(-lam / rate) * w + (1 - math.exp(-lam / rate)) * command
+            yaw += (w + w_next) / 2 / rate
+            w = w_next
+            est.add_mocap(
+                t,
+                np.zeros(3),
+                yaw + rng.normal(0, 0.001),
+                yaw_rate_cmd=command if use_input else None,
+            )
+            if 1.0 <= t <= 1.5:  # the step's transient
+                window.append(est.state().yaw_rate - w)
+        errors[use_input] = float(np.sqrt(np.mean(np.square(window))))
+    assert errors[True] < 0.8 * errors[False], errors

@@ -181,6 +181,7 @@ class VpcSolver:
         status: SolveStatus = "max_iterations"
         kkt = np.inf
         iterations = 0
+        merit: float | None = None  # of the current plan, carried between line searches
         for iterations in range(1, max_iter + 1):  # noqa: B007 (used after the loop)
             outputs = self._iterate()
             if outputs is None:  # the compiled QP solver reported failure
@@ -195,7 +196,8 @@ class VpcSolver:
                 status = "qp_failed"
                 break
             if settings.mode == "converged" and settings.globalization == "line_search":
-                if not self._line_search(controls_next):
+                merit = self._line_search(controls_next, merit)
+                if merit is None:
                     status = "qp_failed"
                     break
             else:
@@ -245,27 +247,29 @@ class VpcSolver:
         merit = float(cost[0]) + MERIT_PENALTY * excess
         return merit if np.isfinite(merit) else np.inf
 
-    def _line_search(self, controls_next: np.ndarray) -> bool:
+    def _line_search(self, controls_next: np.ndarray, merit_now: float | None) -> float | None:
         """Backtrack from the full step U → ``controls_next`` until the merit does not grow.
 
-        Leaves the accepted plan in ``self._controls`` (the current one if no step length
-        helps); False if the current plan cannot even be evaluated (the caller falls back).
+        ``merit_now`` is the current plan's merit if known. Leaves the accepted plan in
+        ``self._controls`` (the current one if no step length helps) and returns its merit;
+        None if the current plan cannot even be evaluated (the caller falls back).
         """
         current = self._controls.copy()
-        merit_now = self._merit()
+        if merit_now is None:
+            merit_now = self._merit()
         step = controls_next - current
         alpha = 1.0
         for _ in range(MAX_BACKTRACKS):
             self._controls[:] = current + alpha * step
             merit = self._merit()
             if merit <= merit_now + 1e-12 * (1.0 + abs(merit_now)):
-                return True
+                return merit
             alpha *= 0.5
             self.counters.backtracks += 1
         # No step length decreases the merit: keep the plan. The KKT test then tells a
         # minimum (converged) from a bad step (max_iterations, a counted fallback).
         self._controls[:] = current
-        return bool(np.isfinite(merit_now))
+        return merit_now if np.isfinite(merit_now) else None
 
     def _count(self, status: str) -> None:
         self.counters.by_status[status] = self.counters.by_status.get(status, 0) + 1
