@@ -30,10 +30,6 @@ class BagWriter:
         self.counts: dict[str, int] = {}
         self.closed = False
 
-    def has_topic(self, topic: str) -> bool:
-        """True once ``topic`` has a connection."""
-        return topic in self._connections
-
     def add_topic(self, topic: str, msgtype: str) -> None:
         """Register ``topic`` with type ``pkg/msg/Type`` (must be in the Jazzy typestore)."""
         if topic in self._connections:
