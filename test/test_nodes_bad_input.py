@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import (
     PointStamped,
     PoseStamped,
@@ -294,3 +294,38 @@ def test_lateral_controller_never_publishes_non_finite_or_out_of_envelope(ros_no
         5,
         step=paced(feed),
     )
+
+
+def test_sim_time_without_clock_is_reported_not_silent(ros_node, node_process):
+    node_process("spherical_vpc_ros.nodes.vpc_avoider", "-p", "use_sim_time:=true")
+    diagnostics = Inbox(ros_node, DiagnosticArray, "/diagnostics")
+
+    def waiting() -> bool:
+        return any(
+            s.name.startswith("vpc_avoider:")
+            and "waiting for /clock" in s.message
+            and s.level == DiagnosticStatus.ERROR
+            for array in diagnostics.messages
+            for s in array.status
+        )
+
+    assert spin_until(ros_node, waiting, 30)
+
+
+def _string(name: str, value: str) -> Parameter:
+    return Parameter(
+        name=name, value=ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    )
+
+
+def test_run_time_parameter_changes_that_cannot_take_effect_are_refused(ros_node, node_process):
+    node_process("spherical_vpc_ros.nodes.state_estimator")
+    node_process("spherical_vpc_ros.nodes.feature_detector")
+    (source,) = _set(ros_node, "state_estimator", [_string("source", "garbage")])
+    assert not source.successful
+    (mask,) = _set(ros_node, "feature_detector", [_string("mask_file", "/nonexistent/mask.png")])
+    assert not mask.successful and "cannot be read" in mask.reason
+    (threshold,) = _set(
+        ros_node, "feature_detector", [_double("detector.detection_threshold", 1.0)]
+    )
+    assert not threshold.successful and "snr_clip" in threshold.reason

@@ -78,6 +78,7 @@ def monte_carlo(
             seed=seed * 100_000 + k,
         )
         solver.reset()
+        solver.reset_counters()  # per-run failure counts, not cumulative ones
         m = run_scenario(scenario, solver=solver).metrics
         rows.append(
             {
