@@ -1,0 +1,229 @@
+"""Encounter model: named classes of randomized encounters, each on a collision course.
+
+Construction (world NED): the aircraft starts at altitude ``altitude_m`` with heading ψ and
+speed v_a. It would reach the collision point C = p_a + v_a·T·(cos ψ, sin ψ, 0) after the
+time to collision T. The object's velocity v_o is drawn from its class (speed as a multiple
+of v_a, direction relative to ψ, flight-path angle); it starts at C − v_o·T + m, where the
+miss vector m ⟂ (v_o − v_a) has length ``miss_fraction`` × the safety radius. Without
+avoidance the two would therefore pass within that distance (``cpa_no_avoid_m``, computed
+from the straight-line motions and stored with every encounter).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from spherical_vpc_ros.core.errors import ConfigError
+from spherical_vpc_ros.sim.scenario import (
+    AircraftInit,
+    ObjectSpec,
+    Scenario,
+    SensorSpec,
+)
+
+Range = tuple[float, float]
+
+
+def _range(value: Any, key: str) -> Range:
+    try:
+        lo, hi = (float(v) for v in (value if isinstance(value, list | tuple) else [value] * 2))
+    except (TypeError, ValueError):
+        raise ConfigError(f"{key} = {value!r}: expected a number or [lo, hi]") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+        raise ConfigError(f"{key} = {value!r}: expected finite lo ≤ hi")
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class EncounterClass:
+    """The distributions of one class (angles in radians)."""
+
+    name: str
+    speed_ratio: Range = (0.0, 0.0)
+    bearing: Range = (0.0, 0.0)
+    mirror: bool = False
+    climb: Range = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class EncounterModel:
+    """Everything an encounter is drawn from (see ``config/encounters.yaml``)."""
+
+    classes: dict[str, EncounterClass]
+    aircraft_speed_mps: float = 0.2
+    altitude_m: float = 1.0
+    safety_radius_m: float = 0.5
+    duration_s: float = 40.0
+    time_to_collision_s: Range = (10.0, 20.0)
+    miss_fraction: Range = (0.0, 0.8)
+    heading: Range = (-math.pi, math.pi)
+    sensor_modes: tuple[str, ...] = ("virtual",)
+    feature_noise: float = math.radians(0.1)
+    delay_s: Range = (0.0, 0.1)
+    miss_probability: Range = (0.0, 0.2)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> EncounterModel:
+        """Load and validate an encounter-model file; errors name the file and the key."""
+        try:
+            data = yaml.safe_load(Path(path).read_text(encoding="utf-8")) or {}
+            return cls.from_dict(data)
+        except (ConfigError, yaml.YAMLError, OSError) as error:
+            raise ConfigError(f"encounter model {path}: {error}") from None
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> EncounterModel:
+        """Build from the YAML mapping."""
+        known = {
+            "aircraft_speed_mps", "altitude_m", "safety_radius_m", "duration_s",
+            "time_to_collision_s", "miss_fraction", "heading_deg", "sensor", "classes",
+        }  # fmt: skip
+        unknown = set(data) - known
+        if unknown:
+            raise ConfigError(f"unknown keys {sorted(unknown)}; allowed {sorted(known)}")
+        classes = {}
+        for name, spec in (data.get("classes") or {}).items():
+            spec = spec or {}
+            extra = set(spec) - {"speed_ratio", "bearing_deg", "mirror", "climb_deg"}
+            if extra:
+                raise ConfigError(f"classes.{name}: unknown keys {sorted(extra)}")
+            classes[name] = EncounterClass(
+                name,
+                _range(spec.get("speed_ratio", 0.0), f"classes.{name}.speed_ratio"),
+                tuple(
+                    np.radians(_range(spec.get("bearing_deg", 0.0), f"classes.{name}.bearing_deg"))
+                ),
+                bool(spec.get("mirror", False)),
+                tuple(np.radians(_range(spec.get("climb_deg", 0.0), f"classes.{name}.climb_deg"))),
+            )
+        if not classes:
+            raise ConfigError("classes: at least one encounter class is needed")
+        sensor = data.get("sensor") or {}
+        modes = tuple(sensor.get("mode", ["virtual"]))
+        if not modes or any(m not in ("virtual", "camera") for m in modes):
+            raise ConfigError(f"sensor.mode = {modes!r}: allowed 'virtual' and/or 'camera'")
+        model = cls(
+            classes=classes,
+            aircraft_speed_mps=float(data.get("aircraft_speed_mps", 0.2)),
+            altitude_m=float(data.get("altitude_m", 1.0)),
+            safety_radius_m=float(data.get("safety_radius_m", 0.5)),
+            duration_s=float(data.get("duration_s", 40.0)),
+            time_to_collision_s=_range(
+                data.get("time_to_collision_s", [10, 20]), "time_to_collision_s"
+            ),
+            miss_fraction=_range(data.get("miss_fraction", [0.0, 0.8]), "miss_fraction"),
+            heading=tuple(np.radians(_range(data.get("heading_deg", [-180, 180]), "heading_deg"))),
+            sensor_modes=modes,
+            feature_noise=math.radians(float(sensor.get("feature_noise_deg", 0.1))),
+            delay_s=_range(sensor.get("delay_s", [0.0, 0.1]), "sensor.delay_s"),
+            miss_probability=_range(
+                sensor.get("miss_probability", [0.0, 0.2]), "sensor.miss_probability"
+            ),
+        )
+        if not (model.miss_fraction[0] >= 0 and model.miss_fraction[1] < 1):
+            raise ConfigError("miss_fraction must lie in [0, 1): every encounter is a collision")
+        if not (model.aircraft_speed_mps > 0 and model.time_to_collision_s[0] > 0):
+            raise ConfigError("aircraft_speed_mps and time_to_collision_s must be > 0")
+        return model
+
+
+def _triple(vector: np.ndarray) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in vector)
+    return x, y, z
+
+
+def cpa_no_avoid(scenario: Scenario) -> tuple[float, float]:
+    """(closest distance (m), its time (s)) if both flew straight on, within the run."""
+    heading = scenario.aircraft.yaw
+    v_a = scenario.aircraft.forward_speed_mps * np.array(
+        [math.cos(heading), math.sin(heading), 0.0]
+    )
+    r0 = np.array(scenario.object.position_ned) - np.array(scenario.aircraft.position_ned)
+    v_rel = np.array(scenario.object.velocity_ned) - v_a
+    speed2 = float(v_rel @ v_rel)
+    t = 0.0 if speed2 == 0.0 else float(np.clip(-(r0 @ v_rel) / speed2, 0.0, scenario.duration_s))
+    return float(np.linalg.norm(r0 + v_rel * t)), t
+
+
+def draw_encounter(
+    model: EncounterModel, class_name: str, seed: int, *, base: Scenario | None = None
+) -> tuple[Scenario, dict[str, Any]]:
+    """One encounter of ``class_name`` from ``seed``: the scenario and its drawn parameters.
+
+    The same (model, class, seed) always gives the same encounter.
+    """
+    spec = model.classes[class_name]
+    rng = np.random.default_rng([seed, sum(class_name.encode())])
+    heading = rng.uniform(*model.heading)
+    v_a = model.aircraft_speed_mps
+    T = rng.uniform(*model.time_to_collision_s)
+    forward = np.array([math.cos(heading), math.sin(heading), 0.0])
+    start = np.array([0.0, 0.0, -model.altitude_m])
+    collision = start + v_a * T * forward
+    speed = v_a * rng.uniform(*spec.speed_ratio)
+    bearing = rng.uniform(*spec.bearing) * (rng.choice([-1.0, 1.0]) if spec.mirror else 1.0)
+    climb = rng.uniform(*spec.climb)
+    direction = heading + bearing
+    v_o = speed * np.array(
+        [
+            math.cos(climb) * math.cos(direction),
+            math.cos(climb) * math.sin(direction),
+            -math.sin(climb),
+        ]
+    )
+    # A miss vector perpendicular to the relative velocity: the straight-line CPA is exact.
+    v_rel = v_o - v_a * forward
+    normal = rng.normal(size=3)
+    normal -= (normal @ v_rel) / max(float(v_rel @ v_rel), 1e-12) * v_rel
+    normal /= np.linalg.norm(normal)
+    miss = rng.uniform(*model.miss_fraction) * model.safety_radius_m
+    object_start = collision - v_o * T + miss * normal
+    mode = str(rng.choice(model.sensor_modes))
+    delay = rng.uniform(*model.delay_s)
+    p_miss = rng.uniform(*model.miss_probability)
+    base = base or Scenario()
+    scenario = replace(
+        base,
+        name=f"{class_name}_{seed}",
+        seed=seed,
+        duration_s=model.duration_s,
+        aircraft=AircraftInit(_triple(start), float(heading), v_a),
+        object=replace(
+            ObjectSpec(),
+            position_ned=_triple(object_start),
+            velocity_ned=_triple(v_o),
+            safety_radius_m=model.safety_radius_m,
+        ),
+        sensor=replace(
+            SensorSpec(),
+            mode=mode,  # type: ignore[arg-type]
+            feature_noise=model.feature_noise,
+            delay_s=round(delay / 0.04) * 0.04,  # whole camera periods (25 Hz)
+            miss_probability=p_miss,
+        ),
+    )
+    cpa, cpa_time = cpa_no_avoid(scenario)
+    params = {
+        "class": class_name,
+        "seed": seed,
+        "heading_deg": math.degrees(heading),
+        "time_to_collision_s": T,
+        "object_speed_mps": speed,
+        "speed_ratio": speed / v_a,
+        "bearing_deg": math.degrees(bearing),
+        "climb_deg": math.degrees(climb),
+        "detection_range_m": float(np.linalg.norm(object_start - start)),
+        "miss_target_m": miss,
+        "sensor_mode": mode,
+        "delay_s": scenario.sensor.delay_s,
+        "miss_probability": p_miss,
+        "cpa_no_avoid_m": cpa,
+        "cpa_no_avoid_time_s": cpa_time,
+    }
+    return scenario, params

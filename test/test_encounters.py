@@ -1,0 +1,79 @@
+"""The encounter model: every class on a collision course by construction."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from spherical_vpc_ros.core.errors import ConfigError
+from spherical_vpc_ros.sim.encounters import EncounterModel, cpa_no_avoid, draw_encounter
+
+MODEL_FILE = Path(__file__).resolve().parents[1] / "config" / "encounters.yaml"
+MODEL = EncounterModel.from_yaml(MODEL_FILE)
+
+
+def _straight_line_cpa(scenario, dt: float = 0.001) -> float:
+    """Independent oracle: step both straight lines and take the smallest distance."""
+    t = np.arange(0.0, scenario.duration_s + dt, dt)[:, None]
+    psi = scenario.aircraft.yaw
+    v_a = scenario.aircraft.forward_speed_mps * np.array([math.cos(psi), math.sin(psi), 0.0])
+    aircraft = np.array(scenario.aircraft.position_ned) + t * v_a
+    obj = np.array(scenario.object.position_ned) + t * np.array(scenario.object.velocity_ned)
+    return float(np.min(np.linalg.norm(obj - aircraft, axis=1)))
+
+
+@pytest.mark.parametrize("name", sorted(MODEL.classes))
+def test_every_class_is_on_a_collision_course(name):
+    radius = MODEL.safety_radius_m
+    for seed in range(150):
+        scenario, params = draw_encounter(MODEL, name, seed)
+        assert params["cpa_no_avoid_m"] < radius
+        assert params["cpa_no_avoid_m"] == pytest.approx(params["miss_target_m"], abs=1e-9)
+        assert _straight_line_cpa(scenario) == pytest.approx(params["cpa_no_avoid_m"], abs=2e-3)
+        lo, hi = MODEL.time_to_collision_s
+        assert lo - 1e-9 <= params["cpa_no_avoid_time_s"] <= hi + 1e-9
+        assert cpa_no_avoid(scenario)[0] == pytest.approx(params["cpa_no_avoid_m"])
+
+
+def test_class_geometry_is_what_the_name_says():
+    def relative_bearing(name, seed):
+        _, p = draw_encounter(MODEL, name, seed)
+        return p
+
+    for seed in range(50):
+        assert relative_bearing("static", seed)["object_speed_mps"] == 0.0
+        head_on = relative_bearing("head_on", seed)
+        assert abs(abs(head_on["bearing_deg"]) - 180) <= 15 + 1e-9
+        assert 70 <= relative_bearing("crossing_left", seed)["bearing_deg"] <= 110
+        assert -110 <= relative_bearing("crossing_right", seed)["bearing_deg"] <= -70
+        overtaking = relative_bearing("overtaking", seed)
+        assert overtaking["speed_ratio"] >= 1.3 and abs(overtaking["bearing_deg"]) <= 15
+        assert relative_bearing("climbing", seed)["climb_deg"] >= 20
+        assert relative_bearing("descending", seed)["climb_deg"] <= -20
+        assert relative_bearing("head_on", seed)["speed_ratio"] <= 3.0
+
+
+def test_same_seed_same_encounter_other_seed_other():
+    a, pa = draw_encounter(MODEL, "oblique", 7)
+    b, pb = draw_encounter(MODEL, "oblique", 7)
+    c, _ = draw_encounter(MODEL, "oblique", 8)
+    assert a == b and pa == pb and a != c
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"classes": {}}, "at least one"),
+        ({"classes": {"x": {"speed": 1}}}, "unknown keys"),
+        ({"classes": {"x": {}}, "miss_fraction": [0.5, 1.2]}, "collision"),
+        ({"classes": {"x": {}}, "sensor": {"mode": ["virtal"]}}, "sensor.mode"),
+        ({"classes": {"x": {"speed_ratio": [2, 1]}}}, "lo ≤ hi"),
+        ({"classes": {"x": {}}, "durations": 3}, "unknown keys"),
+    ],
+)
+def test_bad_encounter_models_are_refused(data, message):
+    with pytest.raises(ConfigError, match=message):
+        EncounterModel.from_dict(data)
