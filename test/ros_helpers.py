@@ -73,3 +73,27 @@ def wait_for_subscribers(node, publishers: list, timeout: float = 20.0) -> bool:
     return spin_until(
         node, lambda: all(p.get_subscription_count() > 0 for p in publishers), timeout
     )
+
+
+class Inbox:
+    """Collects the messages of one topic (default QoS: the nodes' command profile)."""
+
+    def __init__(self, node, msg_type, topic, qos=None):
+        from spherical_vpc_ros.nodes.common import COMMAND_QOS
+
+        self.messages: list = []
+        self.sub = node.create_subscription(
+            msg_type, topic, self.messages.append, COMMAND_QOS if qos is None else qos
+        )
+
+
+def set_parameters(node, target: str, parameters: list) -> list:
+    """Call ``/<target>/set_parameters`` with rcl_interfaces Parameters; the results."""
+    from rcl_interfaces.srv import SetParameters
+
+    client = node.create_client(SetParameters, f"/{target}/set_parameters")
+    assert client.wait_for_service(timeout_sec=20)
+    future = client.call_async(SetParameters.Request(parameters=parameters))
+    spin_until(node, future.done, 20)
+    node.destroy_client(client)
+    return future.result().results

@@ -18,8 +18,14 @@ from geometry_msgs.msg import (
 )
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
-from ros_helpers import spin_until, start_node, stop_node, wait_for_subscribers
+from ros_helpers import (
+    Inbox,
+    set_parameters,
+    spin_until,
+    start_node,
+    stop_node,
+    wait_for_subscribers,
+)
 from sensor_msgs.msg import CameraInfo, Image, Imu, JointState
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
@@ -42,23 +48,8 @@ from spherical_vpc_ros.nodes.conversions import (
 from spherical_vpc_ros.sim.sky import SkyRenderer, SkySettings, Target
 
 
-class Inbox:
-    """Collects messages of one topic."""
-
-    def __init__(self, node, msg_type, topic, qos=COMMAND_QOS):
-        self.messages = []
-        self.sub = node.create_subscription(msg_type, topic, self.messages.append, qos)
-
-
 def _set_parameter(node, target: str, name: str, value: ParameterValue):
-    client = node.create_client(SetParameters, f"/{target}/set_parameters")
-    assert client.wait_for_service(timeout_sec=20)
-    future = client.call_async(
-        SetParameters.Request(parameters=[Parameter(name=name, value=value)])
-    )
-    spin_until(node, future.done, 20)
-    node.destroy_client(client)
-    return future.result().results[0]
+    return set_parameters(node, target, [Parameter(name=name, value=value)])[0]
 
 
 @pytest.fixture

@@ -22,8 +22,14 @@ from geometry_msgs.msg import (
 )
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
-from ros_helpers import spin_until, start_node, stop_node, wait_for_subscribers
+from ros_helpers import (
+    Inbox,
+    set_parameters,
+    spin_until,
+    start_node,
+    stop_node,
+    wait_for_subscribers,
+)
 from sensor_msgs.msg import CameraInfo, Imu, JointState
 
 from spherical_vpc_ros.core.camera import CameraModel, mount_rotation
@@ -38,12 +44,6 @@ from spherical_vpc_ros.nodes.conversions import (
     seconds_to_stamp,
     state_to_odometry,
 )
-
-
-class Inbox:
-    def __init__(self, node, msg_type, topic, qos=COMMAND_QOS):
-        self.messages: list = []
-        self.sub = node.create_subscription(msg_type, topic, self.messages.append, qos)
 
 
 def _diagnostic_values(inbox: Inbox, node_name: str) -> dict[str, str]:
@@ -223,15 +223,6 @@ def test_vpc_avoider_survives_overflow_and_a_future_feature(ros_node, node_proce
     assert int(_diagnostic_values(diagnostics, "vpc_avoider")["callback_errors"]) == 0
 
 
-def _set(node, target: str, parameters: list[Parameter]):
-    client = node.create_client(SetParameters, f"/{target}/set_parameters")
-    assert client.wait_for_service(timeout_sec=20)
-    future = client.call_async(SetParameters.Request(parameters=parameters))
-    spin_until(node, future.done, 20)
-    node.destroy_client(client)
-    return future.result().results
-
-
 def _double(name: str, value: float) -> Parameter:
     return Parameter(
         name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
@@ -240,7 +231,7 @@ def _double(name: str, value: float) -> Parameter:
 
 def test_vpc_avoider_refuses_bounds_that_exclude_zero_yaw_rate(ros_node, node_process):
     node_process("spherical_vpc_ros.nodes.vpc_avoider")
-    results = _set(
+    results = set_parameters(
         ros_node,
         "vpc_avoider",
         [_double("bounds.yaw_rate_cmd_min", 0.5), _double("bounds.yaw_rate_cmd_max", -0.5)],
@@ -321,11 +312,13 @@ def _string(name: str, value: str) -> Parameter:
 def test_run_time_parameter_changes_that_cannot_take_effect_are_refused(ros_node, node_process):
     node_process("spherical_vpc_ros.nodes.state_estimator")
     node_process("spherical_vpc_ros.nodes.feature_detector")
-    (source,) = _set(ros_node, "state_estimator", [_string("source", "garbage")])
+    (source,) = set_parameters(ros_node, "state_estimator", [_string("source", "garbage")])
     assert not source.successful
-    (mask,) = _set(ros_node, "feature_detector", [_string("mask_file", "/nonexistent/mask.png")])
+    (mask,) = set_parameters(
+        ros_node, "feature_detector", [_string("mask_file", "/nonexistent/mask.png")]
+    )
     assert not mask.successful and "cannot be read" in mask.reason
-    (threshold,) = _set(
+    (threshold,) = set_parameters(
         ros_node, "feature_detector", [_double("detector.detection_threshold", 1.0)]
     )
     assert not threshold.successful and "snr_clip" in threshold.reason

@@ -112,14 +112,13 @@ class SphereProjectorNode(Node):
         self._camera = None  # rebuilt with the new mount on the next detection
 
     def _on_info(self, msg: CameraInfo) -> None:
-        try:  # validate now: an implausible calibration never replaces a good one
-            camera_from_info(msg, self._mount)
+        try:  # build now: an implausible calibration never replaces a good one
+            camera = camera_from_info(msg, self._mount)
         except GeometryError as error:
             self.counters["camera_info_rejected"] += 1
             self.get_logger().warning(f"camera_info rejected: {error}", throttle_duration_sec=5.0)
             return
-        self._info = msg
-        self._camera = None
+        self._info, self._camera = msg, camera
 
     def _on_imu(self, msg: Imu) -> None:
         try:
