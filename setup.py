@@ -18,7 +18,7 @@ setup(
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
     ],
     install_requires=["setuptools"],
-    extras_require={"test": ["pytest", "hypothesis", "control"]},
+    extras_require={"test": ["pytest", "hypothesis", "control", "filterpy"]},
     zip_safe=True,
     maintainer="spherical_vpc_ros developers",
     maintainer_email="dev@spherical-vpc-ros.invalid",

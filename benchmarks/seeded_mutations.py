@@ -128,9 +128,9 @@ MUTATIONS = [
     ),
     Mutation(
         "ekf_gate_off",
-        f"{PKG}/core/estimation.py",
-        "if not self.ekf.innovation_nis(p, yaw) <= s.innovation_gate:",
-        "if False:",
+        f"{PKG}/core/ekf_kernels.py",
+        "    if not nis <= gate:",
+        "    if False:",
         ("test/test_robustness_core.py",),
     ),
     Mutation(

@@ -139,3 +139,73 @@ def test_long_gap_reinitialises():
 def test_state_before_any_sample_is_an_error():
     with pytest.raises(RuntimeError):
         MocapEstimator().state()
+
+
+def _transition(x: np.ndarray, dt: float, yaw_rate_cmd: float | None, accel_down: float):
+    """The EKF's motion model written out again, independently of the kernels."""
+    n, e, d, vf, vl, vd, psi, w = x
+    if yaw_rate_cmd is None:
+        w_next, dpsi = w, w * dt
+    else:
+        lam = EstimatorSettings().yaw_damping
+        decay = math.exp(-lam * dt)
+        w_next = decay * w + (1 - decay) * yaw_rate_cmd
+        dpsi = (1 - decay) / lam * w + (dt - (1 - decay) / lam) * yaw_rate_cmd
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array(
+        [
+            n + (c * vf - s * vl) * dt,
+            e + (s * vf + c * vl) * dt,
+            d + vd * dt + 0.5 * accel_down * dt**2,
+            vf + w * vl * dt,
+            vl - w * vf * dt,
+            vd + accel_down * dt,
+            psi + dpsi,
+            w_next,
+        ]
+    )
+
+
+@pytest.mark.parametrize("yaw_rate_cmd", [None, 0.4])
+def test_one_sample_matches_filterpy_with_a_finite_difference_jacobian(yaw_rate_cmd):
+    """Oracle: filterpy's EKF (predict with F from finite differences of the model above and
+    Q written out, then its Joseph-form update) must give the compiled kernels' x and P."""
+    from filterpy.kalman import ExtendedKalmanFilter
+
+    settings = EstimatorSettings()
+    estimator = MocapEstimator(settings)
+    rng = np.random.default_rng(4)
+    estimator.add_mocap(0.0, np.array([1.0, 2.0, -1.0]), 0.3)
+    x0 = np.array([1.0, 2.0, -1.0, 0.3, -0.1, 0.05, 0.3, 0.2])
+    P0 = np.diag(rng.uniform(0.01, 0.2, 8))
+    estimator.ekf.x, estimator.ekf.P = x0.copy(), P0.copy()
+    dt, thrust, z = 0.01, 9.0, np.array([1.004, 2.001, -0.999, 0.305])
+    estimator.add_mocap(dt, z[:3], z[3], yaw_rate_cmd=yaw_rate_cmd, thrust_n=thrust)
+
+    accel_down = settings.gravity_mps2 - thrust / settings.mass_kg
+    F = np.empty((8, 8))
+    for j in range(8):  # central differences
+        h = np.zeros(8)
+        h[j] = 1e-6
+        F[:, j] = (
+            _transition(x0 + h, dt, yaw_rate_cmd, accel_down)
+            - _transition(x0 - h, dt, yaw_rate_cmd, accel_down)
+        ) / 2e-6
+    Q = np.zeros((8, 8))
+    blocks = (
+        (0, 3, settings.accel_noise),
+        (1, 4, settings.accel_noise),
+        (2, 5, settings.vertical_accel_noise),
+        (6, 7, settings.yaw_accel_noise),
+    )
+    for pos, vel, q in blocks:
+        Q[np.ix_([pos, vel], [pos, vel])] = q * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+    oracle = ExtendedKalmanFilter(dim_x=8, dim_z=4)
+    oracle.x = _transition(x0, dt, yaw_rate_cmd, accel_down)
+    oracle.P = F @ P0 @ F.T + Q
+    oracle.R = np.diag([settings.position_noise_m**2] * 3 + [settings.yaw_noise_rad**2])
+    H = np.zeros((4, 8))
+    H[0, 0] = H[1, 1] = H[2, 2] = H[3, 6] = 1.0
+    oracle.update(z, lambda _x: H, lambda x: H @ x)
+    np.testing.assert_allclose(estimator.ekf.x, oracle.x, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(estimator.ekf.P, oracle.P, rtol=1e-6, atol=1e-12)

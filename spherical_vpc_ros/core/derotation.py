@@ -7,6 +7,8 @@ frame are the conical angles of §III-B (eqs. 6–8) that the controller regulat
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -18,12 +20,12 @@ from spherical_vpc_ros.core.types import Bearing, Feature, Rotation3
 
 def level_from_body(roll: float, pitch: float) -> Rotation3:
     """R_level_body = Ry(θ) Rx(φ) for roll φ and pitch θ (rad)."""
-    if not (np.isfinite(roll) and np.isfinite(pitch)):
+    if not (math.isfinite(roll) and math.isfinite(pitch)):
         raise GeometryError("roll and pitch must be finite")
-    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    return ry @ rx
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    # Ry(θ) = [[cθ, 0, sθ], [0, 1, 0], [−sθ, 0, cθ]] times Rx(φ) = [[1, 0, 0], [0, cφ, −sφ],
+    # [0, sφ, cφ]], multiplied out (scalar math: this runs for every feature).
+    return np.array([[cp, sp * sr, sp * cr], [0.0, cr, -sr], [-sp, cp * sr, cp * cr]])
 
 
 def derotate(bearing_body: ArrayLike, roll: float, pitch: float) -> Feature:

@@ -1,8 +1,9 @@
 """EKF for the states the controllers need, from mocap position + yaw only (paper §V).
 
 The paper derives separate EKFs for the lateral velocities, the vertical velocity and the
-yaw rate; here they are the blocks of one filterpy EKF (:class:`MocapEkf`) so that a mocap
-sample costs one update. It is driven by measurement timestamps — never the wall clock.
+yaw rate; here they are the blocks of one EKF (:class:`MocapEkf`, compiled kernels in
+:mod:`.ekf_kernels`, checked against filterpy's EKF) so that a mocap sample costs one
+update. It is driven by measurement timestamps — never the wall clock.
 
 :class:`MocapEstimator` wraps it and handles irregular intervals (dt from stamps), drops
 (just longer dt), duplicates and out-of-order samples (rejected and counted), and gaps
@@ -19,9 +20,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
 
-from spherical_vpc_ros.core.angles import wrap_scalar
+from spherical_vpc_ros.core import ekf_kernels
+from spherical_vpc_ros.core.ekf_kernels import V_DOWN, V_FWD, V_LAT, YAW, YAW_RATE, D, N
 from spherical_vpc_ros.core.state import AircraftState
 from spherical_vpc_ros.core.types import FloatArray
 from spherical_vpc_ros.core.vehicle import DEFAULT_GRAVITY_MPS2, DEFAULT_MASS_KG, hover_thrust_n
@@ -72,122 +73,69 @@ class EstimatorSettings:
                 raise ConfigError(f"estimator.{name} = {value!r}: allowed > 0")
 
 
-# State layout of :class:`MocapEkf`.
-N, E, D, V_FWD, V_LAT, V_DOWN, YAW, YAW_RATE = range(8)
-#: Mocap measures north, east, down and yaw.
-_H_MOCAP = np.zeros((4, 8))
-_H_MOCAP[0, N] = _H_MOCAP[1, E] = _H_MOCAP[2, D] = _H_MOCAP[3, YAW] = 1.0
-
-
-def _wrapped_yaw_residual(z: FloatArray, hx: FloatArray) -> FloatArray:
-    r = z - hx
-    r[3] = wrap_scalar(r[3])
-    return r
-
-
 class MocapEkf:
     """EKF on x = [n, e, d, v_fwd, v_lat, v_down, ψ, ω_z] with position + yaw measurements.
 
     Horizontal position evolves as ṗ = Rz(ψ)·v_body (nonlinear in ψ); the body velocities
     live in the rotating level frame (v̇_fwd = ω v_lat, v̇_lat = −ω v_fwd). Optional inputs:
     u_ω with ω̇ = −λ ω + λ u_ω (eq. 10) and u_T with v̇_down = g − u_T cosφ cosθ / m (eq. 9,
-    z down, with the vertical component of the tilted thrust).
+    z down, with the vertical component of the tilted thrust). The arithmetic is in the
+    compiled kernels of :mod:`.ekf_kernels`.
     """
 
     def __init__(self, settings: EstimatorSettings) -> None:
         self.settings = settings
-        self.filter = ExtendedKalmanFilter(dim_x=8, dim_z=4)
-        self.filter.R = np.diag([settings.position_noise_m**2] * 3 + [settings.yaw_noise_rad**2])
+        self.x = np.zeros(8)
+        self.P = np.eye(8)
+        self.R = np.diag([settings.position_noise_m**2] * 3 + [settings.yaw_noise_rad**2])
+        self._noise = np.array(
+            [settings.accel_noise, settings.vertical_accel_noise, settings.yaw_accel_noise]
+        )
+        self._z = np.zeros(4)
+        ekf_kernels.load_compiled()
 
     def initialise(self, position_ned: FloatArray, yaw: float) -> None:
         """Start at a measurement with zero velocity and wide velocity uncertainty."""
         s = self.settings
-        self.filter.x = np.array([*position_ned, 0.0, 0.0, 0.0, yaw, 0.0])
-        self.filter.P = np.diag(
-            [s.position_noise_m**2] * 3 + [1.0] * 3 + [s.yaw_noise_rad**2, 1.0]
-        )
+        self.x = np.array([*position_ned, 0.0, 0.0, 0.0, yaw, 0.0])
+        self.P = np.diag([s.position_noise_m**2] * 3 + [1.0] * 3 + [s.yaw_noise_rad**2, 1.0])
 
-    def predict(
+    def predict_and_fuse(
         self,
         dt: float,
+        position_ned: FloatArray,
+        yaw: float,
+        *,
         yaw_rate_cmd: float | None = None,
         thrust_n: float | None = None,
-        *,
         tilt_cosine: float = 1.0,
-    ) -> None:
-        """Propagate by dt seconds (first order in dt for the body-velocity rotation).
+    ) -> int:
+        """Propagate by ``dt`` and fuse a sample; an ``ekf_kernels`` outcome.
 
         ``tilt_cosine`` = cos φ cos θ projects the body thrust ``thrust_n`` on the vertical.
+        On OUTLIER the filter is unchanged; on DIVERGED the caller must re-initialise.
         """
-        f, s = self.filter, self.settings
-        n, e, d, vf, vl, vd, psi, w = f.x
-        c, si = math.cos(psi), math.sin(psi)
-        F = np.eye(8)
-        F[N, V_FWD], F[N, V_LAT], F[N, YAW] = c * dt, -si * dt, (-si * vf - c * vl) * dt
-        F[E, V_FWD], F[E, V_LAT], F[E, YAW] = si * dt, c * dt, (c * vf - si * vl) * dt
-        F[D, V_DOWN] = dt
-        if yaw_rate_cmd is None:
-            F[YAW, YAW_RATE] = dt
-            w_next, commanded = w, 0.0
-        else:  # eq. (10) discretised exactly
-            decay = math.exp(-s.yaw_damping * dt)
-            w_next, commanded = decay * w + (1 - decay) * yaw_rate_cmd, yaw_rate_cmd
-            F[YAW_RATE, YAW_RATE] = decay
-            F[YAW, YAW_RATE] = (1 - decay) / s.yaw_damping
-        F[V_FWD, V_LAT], F[V_LAT, V_FWD] = w * dt, -w * dt
-        F[V_FWD, YAW_RATE], F[V_LAT, YAW_RATE] = vl * dt, -vf * dt
+        s = self.settings
         accel_down = (
             0.0 if thrust_n is None else s.gravity_mps2 - thrust_n * tilt_cosine / s.mass_kg
         )
-        x = f.x.copy()
-        x[N] = n + (c * vf - si * vl) * dt
-        x[E] = e + (si * vf + c * vl) * dt
-        x[D] = d + vd * dt + 0.5 * accel_down * dt**2
-        x[V_FWD] = vf + w * vl * dt
-        x[V_LAT] = vl - w * vf * dt
-        x[V_DOWN] = vd + accel_down * dt
-        x[YAW] = wrap_scalar(psi + F[YAW, YAW_RATE] * w + (dt - F[YAW, YAW_RATE]) * commanded)
-        x[YAW_RATE] = w_next
-        # White acceleration on the three axes (its effect on position taken as isotropic)
-        # and on the yaw rate.
-        q3, q2, q1 = dt**3 / 3, dt**2 / 2, dt
-        Q = np.zeros((8, 8))
-        for pos, vel, q in (
-            (N, V_FWD, s.accel_noise),
-            (E, V_LAT, s.accel_noise),
-            (D, V_DOWN, s.vertical_accel_noise),
-            (YAW, YAW_RATE, s.yaw_accel_noise),
-        ):
-            Q[pos, pos], Q[vel, vel] = q * q3, q * q1
-            Q[pos, vel] = Q[vel, pos] = q * q2
-        f.x = x
-        f.P = F @ f.P @ F.T + Q
-
-    def innovation_nis(self, position_ned: FloatArray, yaw: float) -> float:
-        """Normalised innovation squared yᵀ S⁻¹ y of a mocap sample against the prediction."""
-        f = self.filter
-        residual = _wrapped_yaw_residual(np.array([*position_ned, yaw]), _H_MOCAP @ f.x)
-        S = _H_MOCAP @ f.P @ _H_MOCAP.T + f.R
-        return float(residual @ np.linalg.solve(S, residual))
-
-    def is_sane(self, max_abs_position_m: float) -> bool:
-        """Finite, with the position inside the plausible range (no divergence)."""
-        x = self.filter.x
-        return bool(
-            np.all(np.isfinite(x))
-            and np.all(np.isfinite(self.filter.P))
-            and np.max(np.abs(x[[N, E, D]])) <= 2 * max_abs_position_m
+        z = self._z
+        z[:3] = position_ned
+        z[3] = yaw
+        outcome, self.x, self.P = ekf_kernels.predict_and_fuse(
+            self.x,
+            self.P,
+            self.R,
+            z,
+            float(dt),
+            math.nan if yaw_rate_cmd is None else float(yaw_rate_cmd),
+            float(accel_down),
+            s.yaw_damping,
+            self._noise,
+            s.innovation_gate,
+            s.max_abs_position_m,
         )
-
-    def update(self, position_ned: FloatArray, yaw: float) -> None:
-        """Fuse one mocap sample (yaw residual wrapped to (−π, π])."""
-        self.filter.update(
-            np.array([*position_ned, yaw]),
-            lambda _x: _H_MOCAP,
-            lambda x: _H_MOCAP @ x,
-            residual=_wrapped_yaw_residual,
-        )
-        self.filter.x[YAW] = wrap_scalar(self.filter.x[YAW])
+        return int(outcome)
 
 
 @dataclass
@@ -238,13 +186,17 @@ class MocapEstimator:
         """
         s, c = self.settings, self.counters
         p = np.asarray(position_ned, dtype=np.float64)
-        if (
-            not (
-                p.shape == (3,)
-                and np.all(np.isfinite(p))
-                and np.all(np.isfinite([time_s, yaw, roll, pitch]))
-            )
-            or float(np.max(np.abs(p))) > s.max_abs_position_m
+        north, east, down = p.tolist() if p.shape == (3,) else (math.nan,) * 3
+        limit = s.max_abs_position_m
+        # Scalar checks (this runs at the mocap rate): NaN and inf fail every comparison.
+        if not (
+            abs(north) <= limit
+            and abs(east) <= limit
+            and abs(down) <= limit
+            and math.isfinite(time_s)
+            and math.isfinite(yaw)
+            and math.isfinite(roll)
+            and math.isfinite(pitch)
         ):
             c.rejected_non_finite += 1
             return False
@@ -260,15 +212,19 @@ class MocapEstimator:
             self.ekf.initialise(p, yaw)
         else:
             yaw_rate_cmd, thrust_n = self._checked_inputs(yaw_rate_cmd, thrust_n)
-            previous = (self.ekf.filter.x.copy(), self.ekf.filter.P.copy())
             tilt = math.cos(self._attitude[0]) * math.cos(self._attitude[1])
-            self.ekf.predict(time_s - self.time_s, yaw_rate_cmd, thrust_n, tilt_cosine=tilt)
-            if not self.ekf.innovation_nis(p, yaw) <= s.innovation_gate:  # NaN fails too
-                self.ekf.filter.x, self.ekf.filter.P = previous
+            outcome = self.ekf.predict_and_fuse(
+                time_s - self.time_s,
+                p,
+                yaw,
+                yaw_rate_cmd=yaw_rate_cmd,
+                thrust_n=thrust_n,
+                tilt_cosine=tilt,
+            )
+            if outcome == ekf_kernels.OUTLIER:  # failed the χ² gate (or NaN): unchanged
                 c.rejected_outliers += 1
                 return self._rejected_in_a_row(time_s, p, yaw, roll, pitch)
-            self.ekf.update(p, yaw)
-            if not self.ekf.is_sane(s.max_abs_position_m):
+            if outcome == ekf_kernels.DIVERGED:
                 c.resets += 1
                 self.ekf.initialise(p, yaw)
         self._accept(time_s, roll, pitch)
@@ -311,10 +267,10 @@ class MocapEstimator:
         """The latest estimate as an :class:`AircraftState` (at the last sample's time)."""
         if self.time_s is None:
             raise RuntimeError("no mocap sample has been fused yet")
-        x = self.ekf.filter.x
+        x = self.ekf.x
         return AircraftState(
             time_s=self.time_s,
-            position_ned=x[[N, E, D]].copy(),
+            position_ned=x[N : D + 1].copy(),
             yaw=float(x[YAW]),
             roll=self._attitude[0],
             pitch=self._attitude[1],
@@ -326,4 +282,4 @@ class MocapEstimator:
 
     def covariance(self) -> FloatArray:
         """8×8 covariance of [n, e, d, v_fwd, v_lat, v_down, ψ, ω_z]."""
-        return self.ekf.filter.P.copy()
+        return self.ekf.P.copy()

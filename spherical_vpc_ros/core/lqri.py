@@ -13,6 +13,7 @@ would deepen the saturation (conditional integration).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -50,12 +51,22 @@ def augmented_model(input_gain: float, sample_time_s: float) -> tuple[FloatArray
 
 
 def lqri_gain(input_gain: float, settings: LqriSettings) -> FloatArray:
-    """Discrete LQR gain K (1×2) so that u = −K ξ."""
+    """Discrete LQR gain K (1×2) so that u = −K ξ (a new array each call)."""
+    return _cached_gain(input_gain, settings).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _cached_gain(input_gain: float, settings: LqriSettings) -> FloatArray:
+    """The DARE solution is the same for the same settings: solve it once (≈ 0.4 ms)."""
     A, B = augmented_model(input_gain, settings.sample_time_s)
     Q = np.diag([settings.q_velocity, settings.q_integral])
     R = np.array([[settings.r_command]])
     X = solve_discrete_are(A, B, Q, R)
     return np.linalg.solve(R + B.T @ X @ B, B.T @ X @ A)
+
+
+def _sign(value: float) -> float:
+    return (value > 0) - (value < 0)
 
 
 class LqriAxis:
@@ -65,6 +76,7 @@ class LqriAxis:
         self.settings = settings
         self.input_gain = input_gain
         self.gain = lqri_gain(input_gain, settings)
+        self._k_error, self._k_integral = (float(k) for k in self.gain[0])
         self.integral = 0.0
         self.saturated = False
 
@@ -75,12 +87,12 @@ class LqriAxis:
     def step(self, velocity: float, reference: float) -> float:
         """Tilt command for this sample; then integrate the error (unless winding up)."""
         error = velocity - reference
-        raw = -float((self.gain @ np.array([error, self.integral]))[0])
+        raw = -(self._k_error * error + self._k_integral * self.integral)  # u = −K [e, z]
         limit = self.settings.max_tilt_rad
-        command = float(np.clip(raw, -limit, limit))
+        command = min(max(raw, -limit), limit)
         self.saturated = command != raw
         # d(raw)/dz = −K[1]; integrating the error moves raw by −K[1]·error·Ts.
-        deepening = self.saturated and np.sign(-self.gain[0, 1] * error) == np.sign(raw)
+        deepening = self.saturated and _sign(-self._k_integral * error) == _sign(raw)
         if not deepening:
             self.integral += error * self.settings.sample_time_s
         return command

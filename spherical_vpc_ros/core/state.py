@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,7 +40,9 @@ class AircraftState:
             self.v_down,
             self.yaw_rate,
         )
-        return bool(np.all(np.isfinite(scalars)) and np.all(np.isfinite(self.position_ned)))
+        return all(math.isfinite(v) for v in scalars) and bool(
+            np.isfinite(self.position_ned).all()
+        )
 
 
 @dataclass(frozen=True)

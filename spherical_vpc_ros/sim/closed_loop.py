@@ -16,16 +16,15 @@ from typing import Any
 import numpy as np
 
 from spherical_vpc_ros.core.angles import angle_diff
-from spherical_vpc_ros.core.derotation import derotate
 from spherical_vpc_ros.core.errors import ConfigError
 from spherical_vpc_ros.core.estimation import EstimatorSettings, MocapEstimator
 from spherical_vpc_ros.core.lqri import LateralController, tilt_compensated_thrust
+from spherical_vpc_ros.core.sphere import bearing_to_features
 from spherical_vpc_ros.core.state import AircraftState
 from spherical_vpc_ros.core.vpc.avoider import Mode, VpcAvoider
 from spherical_vpc_ros.core.vpc.solver import VpcSolver
 from spherical_vpc_ros.sim.plant import PlantCommand, PlantState
 from spherical_vpc_ros.sim.scenario import Scenario
-from spherical_vpc_ros.sim.sensors import body_bearing
 from spherical_vpc_ros.sim.world import World
 
 #: Columns of the recorded time series (units in the README).
@@ -89,8 +88,12 @@ def _ratio(period: float, tick: float, name: str) -> int:
 
 
 def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> SimulationResult:
-    """Simulate one encounter and compute its metrics."""
-    wall_start = time.perf_counter()
+    """Simulate one encounter and compute its metrics.
+
+    ``realtime_factor`` = simulated time / wall time of the loop; the set-up before it
+    (including the once-per-process loading of compiled kernels) is ``setup_time_s``.
+    """
+    setup_start = time.perf_counter()
     settings = scenario.vpc
     Ts = settings.solver.sample_time_s
     tick = 1.0 / scenario.mocap.rate_hz
@@ -114,6 +117,7 @@ def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> Simu
     rows: list[list[float]] = []
     n_ticks = round(scenario.duration_s / tick)
     resume_at: float | None = None
+    wall_start = time.perf_counter()
     for i in range(n_ticks + 1):
         t = world.time_s
         sample = world.sample_mocap()
@@ -130,7 +134,9 @@ def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> Simu
             world.capture_feature(sample.roll, sample.pitch)
         if i % control_every == 0:
             feature = world.ready_feature()
-            est = replace(estimator.state(), time_s=t)
+            est = estimator.state()
+            if est.time_s != t:  # the last sample was rejected: the estimate is older
+                est = replace(est, time_s=t)
             out = avoider.step(est, feature)
             pitch_cmd, roll_cmd = lateral.step(
                 est.v_forward, est.v_lateral, out.forward_speed_ref, out.lateral_speed_ref
@@ -149,12 +155,32 @@ def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> Simu
         if i < n_ticks:
             world.advance(command, tick)
     wall = time.perf_counter() - wall_start
-    series = {name: np.array([r[j] for r in rows]) for j, name in enumerate(COLUMNS)}
+    series = dict(zip(COLUMNS, np.array(rows, dtype=np.float64).T, strict=True))
+    _add_true_geometry(series)
     events = list(avoider.counters.events)
     metrics = compute_metrics(scenario, series, events, avoider, wall)
+    metrics["setup_time_s"] = wall_start - setup_start
     metrics["camera_misses"] = world.camera.misses
     metrics["camera_out_of_view"] = world.camera.out_of_view
     return SimulationResult(scenario, series, metrics, events)
+
+
+def _add_true_geometry(series: dict[str, np.ndarray]) -> None:
+    """True range and de-rotated features, for all rows at once.
+
+    De-rotating the body bearing by the *true* roll and pitch gives the line of sight in the
+    level frame, Rz(−ψ)·(p_object − p_aircraft), so that is computed directly.
+    """
+    los = np.column_stack(
+        [series[f"object_{axis}"] - series[axis] for axis in ("north", "east", "down")]
+    )
+    cy, sy = np.cos(series["yaw"]), np.sin(series["yaw"])
+    level = np.column_stack(
+        [cy * los[:, 0] + sy * los[:, 1], -sy * los[:, 0] + cy * los[:, 1], los[:, 2]]
+    )
+    series["range"] = np.linalg.norm(los, axis=1)
+    features = bearing_to_features(level)
+    series["sigma_true"], series["gamma_true"] = features[:, 0].copy(), features[:, 1].copy()
 
 
 def _row(
@@ -167,7 +193,6 @@ def _row(
     command: PlantCommand,
 ) -> list[float]:
     level = truth.level_velocity()
-    true_features = derotate(body_bearing(truth, object_ned), truth.roll, truth.pitch)
     ref = out.reference if out.reference is not None else np.full(5, np.nan)
     solve = out.solve
     return [
@@ -183,8 +208,9 @@ def _row(
         est.v_down,
         est.yaw_rate,
         *object_ned,
-        float(np.linalg.norm(object_ned - truth.position)),
-        *true_features,
+        np.nan,  # range, σ and γ true: filled in by _add_true_geometry after the run
+        np.nan,
+        np.nan,
         feature.sigma if feature is not None else np.nan,
         feature.gamma if feature is not None else np.nan,
         ref[3],

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from spherical_vpc_ros.core.types import FloatArray
 from spherical_vpc_ros.core.vehicle import DEFAULT_GRAVITY_MPS2, DEFAULT_MASS_KG
@@ -81,6 +82,8 @@ class QuadrotorPlant:
         self.params = params
         self.state = state
         self.step_s = step_s
+        # Compile or load the integrator now, not inside the first step.
+        _integrate((0.0,) * 10, (0.0,) * 4, (0.0,) * 4, (1.0,) * 3, 0, step_s)
 
     def advance(
         self, command: PlantCommand, duration_s: float, wind_ned: FloatArray, drag_per_s: float
@@ -88,36 +91,78 @@ class QuadrotorPlant:
         """Hold ``command`` for ``duration_s`` seconds (integer number of internal steps)."""
         p, s = self.params, self.state
         n = max(1, round(duration_s / self.step_s))
-        h = duration_s / n
         tilt = p.max_tilt_rad
-        pitch_cmd = float(np.clip(command.pitch, -tilt, tilt))
-        roll_cmd = float(np.clip(command.roll, -tilt, tilt))
-        alpha = 1.0 - math.exp(-h / p.attitude_time_constant_s)
-        yaw_decay = math.exp(-p.yaw_damping * h)
-        thrust_over_mass = command.thrust_n / p.mass_kg
-        wn, we, wd = (float(v) for v in wind_ned)
-        pn, pe, pd = (float(v) for v in s.position)
-        vn, ve, vd = (float(v) for v in s.velocity)
-        for _ in range(n):  # scalar arithmetic: this loop is the simulator's hot path
-            s.pitch += alpha * (pitch_cmd - s.pitch)
-            s.roll += alpha * (roll_cmd - s.roll)
-            # Exact update of ω̇ = −λω + λu over h, then ψ by the trapezoid.
-            w_next = yaw_decay * s.yaw_rate + (1 - yaw_decay) * command.yaw_rate
-            s.yaw += 0.5 * (s.yaw_rate + w_next) * h
-            s.yaw_rate = w_next
-            cos_roll = math.cos(s.roll)
-            a_fwd = -thrust_over_mass * math.sin(s.pitch) * cos_roll
-            a_lat = thrust_over_mass * math.sin(s.roll)
-            a_down = p.gravity_mps2 - thrust_over_mass * math.cos(s.pitch) * cos_roll
-            c, sn = math.cos(s.yaw), math.sin(s.yaw)
-            vn_new = vn + h * (c * a_fwd - sn * a_lat - drag_per_s * (vn - wn))
-            ve_new = ve + h * (sn * a_fwd + c * a_lat - drag_per_s * (ve - we))
-            vd_new = vd + h * (a_down - drag_per_s * (vd - wd))
-            # Trapezoidal position update (second order).
-            pn += 0.5 * h * (vn + vn_new)
-            pe += 0.5 * h * (ve + ve_new)
-            pd += 0.5 * h * (vd + vd_new)
-            vn, ve, vd = vn_new, ve_new, vd_new
+        pn, pe, pd = s.position.tolist()
+        vn, ve, vd = s.velocity.tolist()
+        wn, we, wd = np.asarray(wind_ned, dtype=np.float64).tolist()
+        pn, pe, pd, vn, ve, vd, s.yaw, s.yaw_rate, s.roll, s.pitch = _integrate(
+            (
+                pn,
+                pe,
+                pd,
+                vn,
+                ve,
+                vd,
+                float(s.yaw),
+                float(s.yaw_rate),
+                float(s.roll),
+                float(s.pitch),
+            ),
+            (
+                float(command.thrust_n) / p.mass_kg,
+                float(command.yaw_rate),
+                min(max(float(command.pitch), -tilt), tilt),
+                min(max(float(command.roll), -tilt), tilt),
+            ),
+            (wn, we, wd, float(drag_per_s)),
+            (float(p.gravity_mps2), float(p.yaw_damping), float(p.attitude_time_constant_s)),
+            n,
+            float(duration_s) / n,
+        )
         s.position = np.array([pn, pe, pd])
         s.velocity = np.array([vn, ve, vd])
-        s.yaw = math.atan2(math.sin(s.yaw), math.cos(s.yaw))
+
+
+@njit(cache=True)
+def _integrate(
+    state: tuple[float, ...],
+    command: tuple[float, float, float, float],
+    air: tuple[float, float, float, float],
+    constants: tuple[float, float, float],
+    n: int,
+    h: float,
+) -> tuple[float, ...]:
+    """``n`` steps of ``h`` seconds (compiled: the simulator's hot path).
+
+    state = (p_n, p_e, p_d, v_n, v_e, v_d, ψ, ω, φ, θ); command = (u_T/m, u_ω, θ_cmd, φ_cmd)
+    already clipped to the tilt limit; air = (wind n, e, d, drag 1/s); constants = (g, λ,
+    attitude time constant). Returns the new state with ψ wrapped to (−π, π].
+    """
+    pn, pe, pd, vn, ve, vd, yaw, yaw_rate, roll, pitch = state
+    thrust_over_mass, yaw_rate_cmd, pitch_cmd, roll_cmd = command
+    wn, we, wd, drag_per_s = air
+    gravity, yaw_damping, attitude_time_constant = constants
+    alpha = 1.0 - math.exp(-h / attitude_time_constant)
+    yaw_decay = math.exp(-yaw_damping * h)
+    for _ in range(n):
+        pitch += alpha * (pitch_cmd - pitch)
+        roll += alpha * (roll_cmd - roll)
+        # Exact update of ω̇ = −λω + λu over h, then ψ by the trapezoid.
+        w_next = yaw_decay * yaw_rate + (1 - yaw_decay) * yaw_rate_cmd
+        yaw += 0.5 * (yaw_rate + w_next) * h
+        yaw_rate = w_next
+        cos_roll = math.cos(roll)
+        a_fwd = -thrust_over_mass * math.sin(pitch) * cos_roll
+        a_lat = thrust_over_mass * math.sin(roll)
+        a_down = gravity - thrust_over_mass * math.cos(pitch) * cos_roll
+        c, sn = math.cos(yaw), math.sin(yaw)
+        vn_new = vn + h * (c * a_fwd - sn * a_lat - drag_per_s * (vn - wn))
+        ve_new = ve + h * (sn * a_fwd + c * a_lat - drag_per_s * (ve - we))
+        vd_new = vd + h * (a_down - drag_per_s * (vd - wd))
+        # Trapezoidal position update (second order).
+        pn += 0.5 * h * (vn + vn_new)
+        pe += 0.5 * h * (ve + ve_new)
+        pd += 0.5 * h * (vd + vd_new)
+        vn, ve, vd = vn_new, ve_new, vd_new
+    yaw = math.atan2(math.sin(yaw), math.cos(yaw))
+    return pn, pe, pd, vn, ve, vd, yaw, yaw_rate, roll, pitch

@@ -41,22 +41,23 @@ class MocapSensor:
     def __init__(self, spec: MocapSpec, rng: np.random.Generator) -> None:
         self.spec = spec
         self.rng = rng
+        self._sigma = np.array([spec.position_noise_m] * 3 + [spec.yaw_noise_rad])
 
     def sample(self, time_s: float, truth: PlantState) -> MocapSample:
-        """A noisy pose at ``time_s``."""
-        noise = self.rng.normal(0.0, self.spec.position_noise_m, 3)
-        yaw = truth.yaw + self.rng.normal(0.0, self.spec.yaw_noise_rad)
+        """A noisy pose at ``time_s`` (noise n, e, d, ψ: four consecutive normal draws)."""
+        noise = self.rng.standard_normal(4) * self._sigma
+        yaw = truth.yaw + float(noise[3])
         yaw = math.atan2(math.sin(yaw), math.cos(yaw))
-        return MocapSample(time_s, truth.position + noise, yaw, truth.roll, truth.pitch)
+        return MocapSample(time_s, truth.position + noise[:3], yaw, truth.roll, truth.pitch)
 
 
 def body_bearing(truth: PlantState, object_ned: FloatArray) -> FloatArray:
     """Line of sight to the object in body FRD (unit vector)."""
     cy, sy = math.cos(truth.yaw), math.sin(truth.yaw)
-    los = object_ned - truth.position
-    level = np.array([cy * los[0] + sy * los[1], -sy * los[0] + cy * los[1], los[2]])
+    north, east, down = (object_ned - truth.position).tolist()
+    level = np.array([cy * north + sy * east, -sy * north + cy * east, down])
     body = level_from_body(truth.roll, truth.pitch).T @ level  # R_world_body = Rz Ry Rx
-    return body / np.linalg.norm(body)
+    return body / math.sqrt(float(body @ body))
 
 
 def camera_from_spec(spec: CameraSpec) -> CameraModel:

@@ -19,6 +19,7 @@ yaw rate). Each failure is counted.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Literal
@@ -152,6 +153,7 @@ class VpcSolver:
         self._controls[:] = np.tile(self._hold, self._N)
         self._fallback_plan: np.ndarray | None = None
         self._fallback_states: np.ndarray | None = None
+        self._evaluation_current = False
 
     def solve(
         self, x0: np.ndarray, x_ref: np.ndarray, *, forward_speed: float | None = None
@@ -168,9 +170,9 @@ class VpcSolver:
         if (
             x0.shape != (N_STATES,)
             or x_ref.shape != (N_STATES,)
-            or not np.all(np.isfinite(x0))
-            or not np.all(np.isfinite(x_ref))
-            or not np.isfinite(speed)
+            or not np.isfinite(x0).all()
+            or not np.isfinite(x_ref).all()
+            or not math.isfinite(speed)
         ):
             return self._fallback("invalid_input", start, 0, np.inf)
         self._parameters[X0_SLICE] = x0
@@ -182,6 +184,7 @@ class VpcSolver:
         kkt = np.inf
         iterations = 0
         merit: float | None = None  # of the current plan, carried between line searches
+        self._evaluation_current = False  # do the evaluation outputs belong to the plan?
         for iterations in range(1, max_iter + 1):  # noqa: B007 (used after the loop)
             outputs = self._iterate()
             if outputs is None:  # the compiled QP solver reported failure
@@ -191,7 +194,7 @@ class VpcSolver:
             kkt = float(kkt_out[0])
             if not (
                 float(qp_violation[0]) <= QP_FEASIBILITY_TOLERANCE  # also catches NaN
-                and np.all(np.isfinite(controls_next))
+                and np.isfinite(controls_next).all()
             ):
                 status = "qp_failed"
                 break
@@ -210,16 +213,15 @@ class VpcSolver:
                 break
         if status not in ("converged", "rti"):
             return self._fallback(status, start, iterations, kkt)
-        evaluated = self._evaluate()
+        # The line search's last evaluation was of the accepted plan: reuse it.
+        evaluated = self._evaluate.outputs if self._evaluation_current else self._evaluate()
         if evaluated is None:
             return self._fallback("qp_failed", start, iterations, kkt)
         states_out, cost_out, _ = evaluated
         controls = self._controls.reshape(self._N, N_CONTROLS).copy()
         states = states_out.reshape(N_STATES, self._N + 1, order="F").T.copy()
         cost = float(cost_out[0])
-        if not (
-            np.all(np.isfinite(controls)) and np.all(np.isfinite(states)) and np.isfinite(cost)
-        ):
+        if not (np.isfinite(controls).all() and np.isfinite(states).all() and math.isfinite(cost)):
             return self._fallback("qp_failed", start, iterations, kkt)
         self._fallback_plan = controls[1:]
         self._fallback_states = states[1:]
@@ -255,20 +257,24 @@ class VpcSolver:
         None if the current plan cannot even be evaluated (the caller falls back).
         """
         current = self._controls.copy()
+        self._evaluation_current = False
         if merit_now is None:
             merit_now = self._merit()
         step = controls_next - current
         alpha = 1.0
         for _ in range(MAX_BACKTRACKS):
-            self._controls[:] = current + alpha * step
+            # The full step is the QP's plan itself (not current + 1·step, an ulp away).
+            self._controls[:] = controls_next if alpha == 1.0 else current + alpha * step
             merit = self._merit()
             if merit <= merit_now + 1e-12 * (1.0 + abs(merit_now)):
+                self._evaluation_current = True
                 return merit
             alpha *= 0.5
             self.counters.backtracks += 1
         # No step length decreases the merit: keep the plan. The KKT test then tells a
         # minimum (converged) from a bad step (max_iterations, a counted fallback).
         self._controls[:] = current
+        self._evaluation_current = False
         return merit_now if np.isfinite(merit_now) else None
 
     def _count(self, status: str) -> None:
