@@ -1,32 +1,184 @@
-"""Monte Carlo miss-distance statistics."""
+"""Monte Carlo campaigns: serial vs a real Dask LocalCluster, resume, per-run counts, stats."""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+import pyarrow.parquet as pq
 import pytest
+from scipy.stats import beta
 
-from spherical_vpc_ros.sim.montecarlo import monte_carlo, wilson_interval, write_monte_carlo
-from spherical_vpc_ros.sim.report import default_scenario_dir
-from spherical_vpc_ros.sim.scenario import load_scenario
+from spherical_vpc_ros.sim import cli, montecarlo
+from spherical_vpc_ros.sim.encounters import EncounterModel
+from spherical_vpc_ros.sim.montecarlo import (
+    EncounterTask,
+    plan,
+    run_campaign,
+    run_encounter,
+    same_outcomes,
+)
+from spherical_vpc_ros.sim.montecarlo_report import campaign_stats, stop_roc, violation_interval
+
+#: Short encounters so that a campaign takes seconds.
+FAST = {
+    "duration_s": 8.0,
+    "time_to_collision_s": [4.0, 6.0],
+    "classes": {
+        "head_on": {"speed_ratio": [0.5, 1.5], "bearing_deg": [170, 190]},
+        "crossing_left": {"speed_ratio": [0.5, 2.0], "bearing_deg": [80, 100]},
+        "static": {},
+    },
+}
+COLUMNS = {
+    "id", "class", "seed", "heading_deg", "time_to_collision_s", "object_speed_mps",
+    "speed_ratio", "bearing_deg", "climb_deg", "detection_range_m", "miss_target_m",
+    "sensor_mode", "delay_s", "miss_probability", "cpa_no_avoid_m", "min_range_m",
+    "violated_safety", "stop_time_s", "resumed", "time_in_avoidance_s",
+    "altitude_excursion_m", "extra_path_m", "solver_failures", "wall_time_s",
+}  # fmt: skip
 
 
-def test_wilson_interval_matches_the_textbook_values():
-    low, high = wilson_interval(0, 100)
-    assert low == 0.0 and high == pytest.approx(0.037, abs=5e-4)
-    low, high = wilson_interval(50, 100)
-    assert low == pytest.approx(0.404, abs=1e-3) and high == pytest.approx(0.596, abs=1e-3)
+@pytest.fixture(scope="module")
+def model() -> EncounterModel:
+    return EncounterModel.from_dict(FAST)
 
 
-def test_monte_carlo_is_seeded_and_keeps_the_safety_sphere(tmp_path):
-    base = load_scenario(default_scenario_dir() / "fig7.yaml")
-    a = monte_carlo(base, 6, seed=3)
-    b = monte_carlo(base, 6, seed=3)
-    assert a["miss_distance_m"] == b["miss_distance_m"]
-    assert a["safety_violations"] == 0 and a["solver_failures"] == 0
-    assert a["miss_distance_m"]["min"] > base.object.safety_radius_m
-    starts = {tuple(r["object_position_ned"]) for r in a["rows"]}
-    assert len(starts) == 6  # every run is a different encounter
-    assert all(math.dist(s, base.object.position_ned) <= 0.3 * math.sqrt(3) + 1e-9 for s in starts)
-    out = write_monte_carlo(a, tmp_path / "mc", base.object.safety_radius_m)
-    assert (out / "stats.json").exists() and (out / "miss_distance.png").stat().st_size > 5000
+def test_plan_cycles_the_classes_and_a_longer_campaign_extends_a_shorter(model):
+    short, long = plan(model, 5, campaign_seed=2), plan(model, 11, campaign_seed=2)
+    assert long[:5] == short
+    assert [t.class_name for t in long[:3]] == sorted(FAST["classes"])
+    assert len({t.seed for t in long}) == 11
+    assert {t.seed for t in plan(model, 5, campaign_seed=3)}.isdisjoint(t.seed for t in short)
+
+
+def test_serial_and_dask_localcluster_give_identical_rows(model, tmp_path):
+    serial = run_campaign(model, 6, tmp_path / "serial", scheduler="serial", progress=False)
+    parallel = run_campaign(
+        model, 6, tmp_path / "dask", workers=2, batch_size=2, progress=False
+    )  # a real LocalCluster: two worker processes
+    assert same_outcomes(serial, parallel)
+    assert [r["id"] for r in parallel] == list(range(6))
+    assert len({r["wall_time_s"] for r in parallel}) > 1  # really ran, not copied
+    table = pq.read_table(tmp_path / "dask" / "encounters.parquet")
+    assert table.num_rows == 6 and set(table.column_names) >= COLUMNS
+    # every class is on a collision course by construction
+    assert all(r["cpa_no_avoid_m"] < r["safety_radius_m"] for r in parallel)
+
+
+def test_same_outcomes_notices_a_changed_result(model, tmp_path):
+    rows = run_campaign(model, 2, tmp_path, scheduler="serial", progress=False)
+    changed = [dict(rows[0]), rows[1]]
+    changed[0]["min_range_m"] += 1e-9
+    assert same_outcomes(rows, rows) and not same_outcomes(rows, changed)
+
+
+def test_an_interrupted_campaign_resumes_without_redoing_encounters(model, tmp_path):
+    out = tmp_path / "mc"
+
+    def interrupt(_rows):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(
+            model, 6, out, scheduler="serial", batch_size=2, progress=False, on_batch=interrupt
+        )
+    assert montecarlo.completed_ids(out) == {0, 1}
+    (out / "batches" / "batch-000000099-1.parquet").write_bytes(b"cut short")  # a torn write
+    redone: list[int] = []
+    rows = run_campaign(
+        model,
+        6,
+        out,
+        scheduler="serial",
+        batch_size=2,
+        progress=False,
+        on_batch=lambda batch: redone.extend(r["id"] for r in batch),
+    )
+    assert sorted(redone) == [2, 3, 4, 5]
+    assert [r["id"] for r in rows] == list(range(6))
+    assert not (out / "batches" / "batch-000000099-1.parquet").exists()
+    reference = run_campaign(model, 6, tmp_path / "ref", scheduler="serial", progress=False)
+    assert same_outcomes(rows, reference)
+
+
+def test_solver_failures_are_counted_per_run_not_cumulatively(model, monkeypatch):
+    task = EncounterTask(0, "head_on", 7)
+    assert run_encounter(model, task)["solver_failures"] == 0
+    solver = montecarlo._solver(montecarlo.draw_encounter(model, "head_on", 7)[0].vpc)
+    healthy = solver._iterate
+    failures_left = [3]
+
+    def failing():  # the compiled QP reports failure on the first three solves
+        if failures_left[0] > 0:
+            failures_left[0] -= 1
+            return None
+        return healthy()
+
+    monkeypatch.setattr(solver, "_iterate", failing)
+    assert run_encounter(model, task)["solver_failures"] == 3
+    assert run_encounter(model, task)["solver_failures"] == 0
+
+
+def test_an_encounter_that_raises_is_recorded_and_the_campaign_goes_on(model, monkeypatch):
+    real = montecarlo.run_scenario
+
+    def sometimes_broken(scenario, **kwargs):
+        if scenario.seed == 1:
+            raise FloatingPointError("boom")
+        return real(scenario, **kwargs)
+
+    monkeypatch.setattr(montecarlo, "run_scenario", sometimes_broken)
+    rows = montecarlo.run_batch(model, plan(model, 3))
+    assert [bool(r["error"]) for r in rows] == [False, True, False]
+    assert "FloatingPointError: boom" in rows[1]["error"]
+    stats = campaign_stats(rows)
+    assert stats["overall"]["errors"] == 1 and stats["overall"]["runs"] == 3
+
+
+def test_violation_interval_is_the_exact_clopper_pearson_interval():
+    for k, n in ((0, 100), (3, 50), (50, 100), (100, 100)):
+        low, high = violation_interval(k, n)
+        expected_low = 0.0 if k == 0 else beta.ppf(0.025, k, n - k + 1)
+        expected_high = 1.0 if k == n else beta.ppf(0.975, k + 1, n - k)
+        assert low == pytest.approx(expected_low, abs=1e-9)
+        assert high == pytest.approx(expected_high, abs=1e-9)
+    assert violation_interval(0, 100)[1] == pytest.approx(1 - 0.025 ** (1 / 100))
+
+
+def test_stop_roc_separates_a_perfect_detector_from_a_random_one():
+    rng = np.random.default_rng(0)
+    safe = rng.random(400) < 0.5
+    perfect = np.where(safe, rng.uniform(0, 1, 400), rng.uniform(2, 3, 400))
+    random = rng.uniform(0, 3, 400)
+
+    def rows(cost):
+        return [{"roc_cost": list(cost), "roc_safe": list(safe)}]
+
+    assert stop_roc(rows(perfect))["auc"] == pytest.approx(1.0)
+    assert abs(stop_roc(rows(random))["auc"] - 0.5) < 0.08
+    assert stop_roc([{"roc_cost": [1.0], "roc_safe": [True]}]) is None  # one class only
+
+
+def test_cli_campaign_writes_parquet_stats_and_report(model, tmp_path):
+    model_file = tmp_path / "model.yaml"
+    import yaml
+
+    model_file.write_text(yaml.safe_dump(FAST))
+    out = tmp_path / "cli"
+    code = cli.main(
+        ["montecarlo", "--model", str(model_file), "--runs", "3", "--scheduler", "serial",
+         "--no-progress", "--out", str(out)]
+    )  # fmt: skip
+    assert code == 0
+    assert pq.read_table(out / "encounters.parquet").num_rows == 3
+    stats = (out / "stats.json").read_text()
+    assert '"by_class"' in stats and '"violation_rate_95ci"' in stats
+    report = (out / "report.md").read_text()
+    assert (
+        "miss_distance_cdf.png" in report and (out / "miss_distance_cdf.png").stat().st_size > 5000
+    )
+    assert (out / "violation_vs_speed.png").exists()
+    assert not math.isnan(
+        float(pq.read_table(out / "encounters.parquet")["min_range_m"][0].as_py())
+    )

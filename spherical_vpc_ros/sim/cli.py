@@ -6,7 +6,7 @@ Examples::
     svpc_sim report --out runs/report          # the whole paper set
     svpc_sim demo --out runs/demo              # the main job
     svpc_sim detect frames/ --labels truth.csv # the point detector on your own images
-    svpc_sim montecarlo --runs 200             # miss-distance statistics
+    svpc_sim montecarlo --runs 3000            # encounter campaign on every core (Dask)
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from spherical_vpc_ros.sim.report import (
     run_many,
     write_report,
 )
-from spherical_vpc_ros.sim.scenario import with_seed
+from spherical_vpc_ros.sim.scenario import Scenario, with_seed
 
 
 def _summary(metrics: dict) -> str:
@@ -154,25 +154,45 @@ def cmd_detect(args: argparse.Namespace) -> int:
 
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
-    """Miss-distance statistics over randomised encounters."""
-    import math
+    """An encounter-model campaign (serial, LocalCluster or a Dask scheduler)."""
+    import time
 
-    from spherical_vpc_ros.sim.montecarlo import monte_carlo, write_monte_carlo
+    from spherical_vpc_ros.sim.encounters import EncounterModel
+    from spherical_vpc_ros.sim.montecarlo import run_campaign
+    from spherical_vpc_ros.sim.montecarlo_report import write_report
+    from spherical_vpc_ros.sim.scenario import load_scenario
 
-    scenario_path = args.scenario or default_scenario_dir() / "fig7.yaml"
-    (base,) = load_scenarios([scenario_path])
-    result = monte_carlo(
-        base,
+    model_path = args.model or default_scenario_dir().parent / "encounters.yaml"
+    model = EncounterModel.from_yaml(model_path)
+    base = load_scenario(args.base) if args.base else None
+    start = time.perf_counter()
+    rows = run_campaign(
+        model,
         args.runs,
-        seed=args.seed,
-        position_spread_m=args.spread,
-        max_object_speed=args.max_speed,
-        heading_spread=math.radians(args.heading_spread_deg),
+        args.out,
+        campaign_seed=args.seed,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        batch_size=args.batch_size,
+        base=base,
+        progress=not args.no_progress,
     )
-    write_monte_carlo(result, args.out, base.object.safety_radius_m)
-    summary = {k: v for k, v in result.items() if k != "rows"}
-    print(json.dumps(summary, indent=2))
-    print(f"written to {args.out}/ (stats.json, miss_distance.png)")
+    epsilon = (base.vpc if base else Scenario().vpc).avoidance.stop_threshold
+    stats = write_report(rows, args.out, epsilon=epsilon, title=f"Campaign {model_path}")
+    overall = stats["overall"]
+    low, high = overall["violation_rate_95ci"]
+    print(
+        f"{overall['runs']} encounters in {time.perf_counter() - start:.0f} s: "
+        f"{overall['violations']} violations (95 % CI {low:.3f}–{high:.3f}), "
+        f"{overall['errors']} errors, {overall['solver_failures']} solver failures"
+    )
+    for name, group in stats["by_class"].items():
+        miss = group["miss_distance_m"] or {}
+        print(
+            f"  {name:16s} {group['violations']:4d}/{group['runs']:<5d} "
+            f"min miss {miss.get('min', float('nan')):.2f} m"
+        )
+    print(f"written to {args.out}/ (encounters.parquet, stats.json, report.md)")
     return 0
 
 
@@ -202,13 +222,19 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--scenario", type=Path, default=None)
     demo.add_argument("--out", type=Path, default=Path("runs/demo"))
     demo.set_defaults(func=cmd_demo)
-    mc = sub.add_parser("montecarlo", help="miss-distance statistics, randomised encounters")
-    mc.add_argument("--scenario", type=Path, default=None, help="base scenario (fig7)")
+    mc = sub.add_parser("montecarlo", help="encounter-model campaign (Dask), statistics, report")
+    mc.add_argument("--model", type=Path, default=None, help="encounter model YAML")
     mc.add_argument("--runs", type=int, default=100)
-    mc.add_argument("--seed", type=int, default=0)
-    mc.add_argument("--spread", type=float, default=0.3, help="object start ± (m)")
-    mc.add_argument("--max-speed", type=float, default=0.1, help="object speed up to (m/s)")
-    mc.add_argument("--heading-spread-deg", type=float, default=10.0)
+    mc.add_argument("--seed", type=int, default=0, help="campaign seed")
+    mc.add_argument(
+        "--scheduler",
+        default=None,
+        help="'serial', or a Dask scheduler address tcp://host:8786 (default: LocalCluster)",
+    )
+    mc.add_argument("--workers", type=int, default=None, help="LocalCluster processes (all cores)")
+    mc.add_argument("--batch-size", type=int, default=10, help="encounters per task")
+    mc.add_argument("--base", type=Path, default=None, help="scenario YAML for vpc/mocap/wind")
+    mc.add_argument("--no-progress", action="store_true")
     mc.add_argument("--out", type=Path, default=Path("runs/montecarlo"))
     mc.set_defaults(func=cmd_montecarlo)
     detect = sub.add_parser("detect", help="run the point detector over your own images")

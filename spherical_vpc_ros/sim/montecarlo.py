@@ -1,143 +1,351 @@
-"""Monte Carlo statistics of miss distance over many randomised encounters.
+"""Monte Carlo campaigns over the encounter model, serially or on a Dask cluster.
 
-Each run perturbs a base scenario: the object's start position (uniform in a box around the
-nominal), its velocity (random direction, speed up to ``max_object_speed``), the aircraft's
-initial heading, and the noise seed. Figures: miss distance (minimum range) distribution and
-percentiles, safety-sphere violation rate with a 95 % Wilson interval, stop rate and stop
-times, solver failures.
+Encounter ``k`` of a campaign is class ``classes[k mod C]`` drawn with seed
+``1_000_003 · campaign_seed + k`` (:func:`.encounters.draw_encounter`), so a campaign of N
+encounters is the first N of an endless, reproducible plan: a rerun with more runs, or after
+an interruption, only adds what is missing. Work goes out in batches; each finished batch is
+written at once to ``<out>/batches/`` (Parquet), and ``<out>/encounters.parquet`` is the
+union, sorted by id, rewritten at the end.
+
+Each worker process builds (loads from the compiled cache) one solver per settings
+structure and reuses it for every encounter, resetting its warm start and counters per run,
+exactly as the serial path does: the rows are identical whichever scheduler ran them, apart
+from ``wall_time_s``.
 """
 
 from __future__ import annotations
 
-import json
+import functools
 import math
-from dataclasses import replace
+import os
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from spherical_vpc_ros.core.vpc.avoider import Mode
+from spherical_vpc_ros.core.vpc.settings import VpcSettings
 from spherical_vpc_ros.core.vpc.solver import VpcSolver
-from spherical_vpc_ros.sim.closed_loop import run_scenario
+from spherical_vpc_ros.sim.closed_loop import MODE_CODES, SimulationResult, run_scenario
+from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter
 from spherical_vpc_ros.sim.scenario import Scenario
 
-
-def randomised(
-    base: Scenario,
-    rng: np.random.Generator,
-    *,
-    position_spread_m: float,
-    max_object_speed: float,
-    heading_spread: float,
-    seed: int,
-) -> Scenario:
-    """One perturbed copy of ``base``."""
-    position = np.array(base.object.position_ned) + rng.uniform(-1, 1, 3) * position_spread_m
-    direction = rng.normal(size=3)
-    direction /= np.linalg.norm(direction)
-    velocity = direction * rng.uniform(0.0, max_object_speed)
-    aircraft = replace(
-        base.aircraft, yaw=base.aircraft.yaw + rng.uniform(-heading_spread, heading_spread)
-    )
-    px, py, pz = (float(v) for v in position)
-    vx, vy, vz = (float(v) for v in velocity)
-    obj = replace(base.object, position_ned=(px, py, pz), velocity_ned=(vx, vy, vz))
-    return replace(base, aircraft=aircraft, object=obj, seed=seed, name=f"{base.name}_mc{seed}")
+#: Columns that measure this machine, not the encounter: excluded when comparing runs.
+TIMING_COLUMNS = ("wall_time_s", "solver_ms_median")
+#: Every ROC_STRIDE-th control step in avoidance is kept for the stop-decision ROC.
+ROC_STRIDE = 5
+_SEED_STRIDE = 1_000_003
 
 
-def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """95 % Wilson score interval of a proportion."""
-    if n == 0:
-        return 0.0, 1.0
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
+@dataclass(frozen=True)
+class EncounterTask:
+    """What a worker needs to run encounter ``encounter_id`` (picklable)."""
+
+    encounter_id: int
+    class_name: str
+    seed: int
 
 
-def monte_carlo(
-    base: Scenario,
-    runs: int,
-    *,
-    seed: int = 0,
-    position_spread_m: float = 0.3,
-    max_object_speed: float = 0.1,
-    heading_spread: float = math.radians(10.0),
+def plan(model: EncounterModel, runs: int, campaign_seed: int = 0) -> list[EncounterTask]:
+    """The first ``runs`` encounters of the campaign (classes in turn)."""
+    names = sorted(model.classes)
+    return [
+        EncounterTask(k, names[k % len(names)], _SEED_STRIDE * campaign_seed + k)
+        for k in range(runs)
+    ]
+
+
+@functools.lru_cache(maxsize=4)
+def _solver(settings: VpcSettings) -> VpcSolver:
+    """One solver per process and settings: loaded from the compiled cache once."""
+    return VpcSolver(settings)
+
+
+def run_encounter(
+    model: EncounterModel, task: EncounterTask, base: Scenario | None = None
 ) -> dict[str, Any]:
-    """Run ``runs`` perturbed encounters; return the statistics and per-run rows."""
-    rng = np.random.default_rng(seed)
-    solver = VpcSolver(base.vpc)
-    rows = []
-    for k in range(runs):
-        scenario = randomised(
-            base,
-            rng,
-            position_spread_m=position_spread_m,
-            max_object_speed=max_object_speed,
-            heading_spread=heading_spread,
-            seed=seed * 100_000 + k,
-        )
-        solver.reset()
-        solver.reset_counters()  # per-run failure counts, not cumulative ones
-        m = run_scenario(scenario, solver=solver).metrics
-        rows.append(
-            {
-                "run": k,
-                "min_range_m": m["min_range_m"],
-                "violated_safety": m["violated_safety"],
-                "stop_time_s": m["stop_time_s"],
-                "solver_failures": m["solver_failures"],
-                "object_position_ned": list(scenario.object.position_ned),
-                "object_velocity_ned": list(scenario.object.velocity_ned),
-            }
-        )
-    ranges = np.array([r["min_range_m"] for r in rows])
-    violations = sum(r["violated_safety"] for r in rows)
-    stops = [r["stop_time_s"] for r in rows if r["stop_time_s"] is not None]
-    low, high = wilson_interval(violations, runs)
+    """Simulate one encounter; its row of ``encounters.parquet``."""
+    start = time.perf_counter()
+    scenario, params = draw_encounter(model, task.class_name, task.seed, base=base)
+    solver = _solver(scenario.vpc)
+    solver.reset()
+    solver.reset_counters()  # per-run failure counts, not cumulative ones
+    row: dict[str, Any] = {"id": task.encounter_id, **params}
+    try:
+        result = run_scenario(scenario, solver=solver)
+        row.update(encounter_outcome(result))
+        row["error"] = ""
+    except Exception as error:  # one broken encounter must not end a campaign: record it
+        row.update(_failed_outcome())
+        row["error"] = f"{type(error).__name__}: {error}"[:500]
+    row["wall_time_s"] = time.perf_counter() - start
+    return row
+
+
+def run_batch(
+    model: EncounterModel, tasks: list[EncounterTask], base: Scenario | None = None
+) -> list[dict[str, Any]]:
+    """A worker's unit of work: several encounters, in order."""
+    return [run_encounter(model, task, base) for task in tasks]
+
+
+def encounter_outcome(result: SimulationResult) -> dict[str, Any]:
+    """The figures of one finished encounter (see the README's column table)."""
+    s, m, scenario = result.series, result.metrics, result.scenario
+    Ts = scenario.vpc.solver.sample_time_s
+    position = np.column_stack([s["north"], s["east"], s["down"]])
+    heading = scenario.aircraft.yaw
+    course = np.array([math.cos(heading), math.sin(heading), 0.0])
+    path = float(np.sum(np.linalg.norm(np.diff(position, axis=0), axis=1)))
+    along_track = float((position[-1] - position[0]) @ course)
+    avoiding = np.isin(s["mode"], [MODE_CODES[Mode.AVOID], MODE_CODES[Mode.HOLD]])
+    events = [name for _, name in result.events]
+    cost, safe = _stop_decision_samples(result)
     return {
-        "scenario": base.name,
-        "runs": runs,
-        "seed": seed,
-        "position_spread_m": position_spread_m,
-        "max_object_speed_mps": max_object_speed,
-        "heading_spread_deg": math.degrees(heading_spread),
-        "miss_distance_m": {
-            "min": float(ranges.min()),
-            "p5": float(np.percentile(ranges, 5)),
-            "median": float(np.median(ranges)),
-            "mean": float(ranges.mean()),
-            "max": float(ranges.max()),
-        },
-        "safety_violations": int(violations),
-        "violation_rate_95ci": [low, high],
-        "stop_rate": len(stops) / runs,
-        "stop_time_s_median": float(np.median(stops)) if stops else None,
-        "solver_failures": int(sum(r["solver_failures"] for r in rows)),
-        "rows": rows,
+        "min_range_m": m["min_range_m"],
+        "min_range_time_s": m["min_range_time_s"],
+        "safety_radius_m": m["safety_radius_m"],
+        "violated_safety": m["violated_safety"],
+        "engaged_time_s": m["engaged_time_s"],
+        "stop_time_s": m["stop_time_s"],
+        "resumed": bool(np.any(s["mode"] == MODE_CODES[Mode.RESUME])),
+        "engagements": events.count("engaged"),
+        "feature_losses": events.count("feature_lost"),
+        "time_in_avoidance_s": float(np.count_nonzero(avoiding) * Ts),
+        "altitude_excursion_m": float(np.max(np.abs(s["down"] - s["down"][0]))),
+        "min_altitude_m": float(-np.max(s["down"])),
+        "extra_path_m": path - along_track,
+        "solver_failures": m["solver_failures"],
+        "solver_ms_median": m["solver_ms_median"],
+        "duration_s": m["duration_s"],
+        "roc_cost": cost,
+        "roc_safe": safe,
     }
 
 
-def write_monte_carlo(result: dict[str, Any], out: Path, safety_radius_m: float) -> Path:
-    """``stats.json`` and a miss-distance histogram ``miss_distance.png`` in ``out``."""
-    import matplotlib
+def _failed_outcome() -> dict[str, Any]:
+    nan = math.nan
+    return {
+        "min_range_m": nan, "min_range_time_s": nan, "safety_radius_m": nan,
+        "violated_safety": False,
+        "engaged_time_s": None, "stop_time_s": None, "resumed": False, "engagements": 0,
+        "feature_losses": 0, "time_in_avoidance_s": nan, "altitude_excursion_m": nan,
+        "min_altitude_m": nan, "extra_path_m": nan, "solver_failures": 0,
+        "solver_ms_median": None, "duration_s": nan, "roc_cost": [], "roc_safe": [],
+    }  # fmt: skip
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "stats.json").write_text(json.dumps(result, indent=2) + "\n")
-    ranges = [r["min_range_m"] for r in result["rows"]]
-    fig, ax = plt.subplots(figsize=(6, 4))
-    ax.hist(ranges, bins=20, color="0.4")
-    ax.axvline(safety_radius_m, color="r", ls="--", label="safety sphere")
-    ax.set(
-        xlabel="miss distance (m)",
-        ylabel="encounters",
-        title=f"{result['scenario']}: {result['runs']} randomised encounters",
+def _stop_decision_samples(result: SimulationResult) -> tuple[list[float], list[bool]]:
+    """(J_OPT, was it safe to stop) at every ROC_STRIDE-th step in AVOID.
+
+    "Safe to stop" at t: if the aircraft resumed its original course and speed from where it
+    is, and the object kept its straight line, the two would stay outside the safety sphere
+    (closest approach of the two straight lines from t on).
+    """
+    s, scenario = result.series, result.scenario
+    in_avoid = s["mode"] == MODE_CODES[Mode.AVOID]
+    rows = np.flatnonzero(in_avoid & np.isfinite(s["cost"]))[::ROC_STRIDE]
+    if len(rows) == 0:
+        return [], []
+    a = scenario.aircraft
+    v_air = a.forward_speed_mps * np.array([math.cos(a.yaw), math.sin(a.yaw), 0.0])
+    v_rel = np.asarray(scenario.object.velocity_ned, dtype=float) - v_air
+    r0 = np.column_stack(
+        [s[f"object_{axis}"][rows] - s[axis][rows] for axis in ("north", "east", "down")]
     )
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "miss_distance.png", dpi=90)
-    plt.close(fig)
-    return out
+    speed2 = float(v_rel @ v_rel)
+    t_cpa = np.zeros(len(rows)) if speed2 == 0 else np.clip(-(r0 @ v_rel) / speed2, 0, None)
+    cpa = np.linalg.norm(r0 + t_cpa[:, None] * v_rel, axis=1)
+    safe = cpa >= scenario.object.safety_radius_m
+    return [float(c) for c in s["cost"][rows]], [bool(v) for v in safe]
+
+
+def same_outcomes(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> bool:
+    """True if two campaigns' rows agree in everything but :data:`TIMING_COLUMNS`."""
+
+    def key(row: dict[str, Any]) -> dict[str, Any]:
+        return {k: _comparable(v) for k, v in row.items() if k not in TIMING_COLUMNS}
+
+    return len(a) == len(b) and all(key(x) == key(y) for x, y in zip(a, b, strict=True))
+
+
+def _comparable(value: Any) -> Any:
+    if isinstance(value, float) and math.isnan(value):
+        return "nan"  # NaN ≠ NaN, but two NaN results are the same result
+    return value
+
+
+# ------------------------------------------------------------------ storage
+
+
+def _batches_dir(out: Path) -> Path:
+    return out / "batches"
+
+
+def completed_ids(out: Path) -> set[int]:
+    """Encounter ids already written under ``out`` (for resuming)."""
+    import pyarrow.parquet as pq
+
+    done: set[int] = set()
+    for path in sorted(_batches_dir(out).glob("batch-*.parquet")):
+        try:
+            done.update(pq.read_table(path, columns=["id"]).column("id").to_pylist())
+        except Exception:  # a batch cut short by a crash: redo its encounters
+            path.unlink()
+    return done
+
+
+def write_batch(out: Path, rows: list[dict[str, Any]]) -> Path:
+    """Write one finished batch atomically (a crash leaves no half file)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    directory = _batches_dir(out)
+    directory.mkdir(parents=True, exist_ok=True)
+    first = min(r["id"] for r in rows)
+    path = directory / f"batch-{first:09d}-{len(rows)}.parquet"
+    partial = path.with_suffix(f".{os.getpid()}.tmp")
+    pq.write_table(pa.Table.from_pylist(rows), partial)
+    os.replace(partial, path)
+    return path
+
+
+def read_rows(out: Path, ids: set[int] | None = None) -> list[dict[str, Any]]:
+    """All rows written under ``out`` (only ``ids`` if given), sorted by id, one per id."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    tables = [pq.read_table(p) for p in sorted(_batches_dir(out).glob("batch-*.parquet"))]
+    if not tables:
+        return []
+    rows = pa.concat_tables(tables, promote_options="default").to_pylist()
+    unique = {r["id"]: r for r in rows if ids is None or r["id"] in ids}
+    return [unique[k] for k in sorted(unique)]
+
+
+def write_encounters(out: Path, rows: list[dict[str, Any]]) -> Path:
+    """``<out>/encounters.parquet``: one row per encounter, sorted by id."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = out / "encounters.parquet"
+    partial = path.with_suffix(".tmp")
+    pq.write_table(pa.Table.from_pylist(rows), partial)
+    os.replace(partial, path)
+    return path
+
+
+# ------------------------------------------------------------------ scheduling
+
+
+def _chunks(tasks: list[EncounterTask], size: int) -> Iterator[list[EncounterTask]]:
+    for i in range(0, len(tasks), size):
+        yield tasks[i : i + size]
+
+
+def _single_threaded_numerics() -> None:
+    """One BLAS/OpenMP thread per process: the parallelism is across encounters."""
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(name, "1")
+
+
+def _serial(
+    model: EncounterModel, batches: list[list[EncounterTask]], base: Scenario | None
+) -> Iterator[list[dict[str, Any]]]:
+    for batch in batches:
+        yield run_batch(model, batch, base)
+
+
+def _dask(
+    model: EncounterModel,
+    batches: list[list[EncounterTask]],
+    base: Scenario | None,
+    scheduler: str | None,
+    workers: int | None,
+) -> Iterator[list[dict[str, Any]]]:
+    """Batches on a LocalCluster (``scheduler`` None) or an existing scheduler address."""
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler is None:
+        _single_threaded_numerics()
+        cluster = LocalCluster(
+            n_workers=workers or os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+        )
+    client = Client(cluster if cluster is not None else scheduler)
+    try:
+        model_future, base_future = client.scatter([model, base], broadcast=True)
+        futures = [
+            client.submit(run_batch, model_future, batch, base_future, pure=False)
+            for batch in batches
+        ]
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run_campaign(
+    model: EncounterModel,
+    runs: int,
+    out: Path,
+    *,
+    campaign_seed: int = 0,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    batch_size: int = 10,
+    base: Scenario | None = None,
+    progress: bool = True,
+    on_batch: Callable[[list[dict[str, Any]]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run (or finish) a campaign of ``runs`` encounters into ``out``; all its rows.
+
+    ``scheduler``: None = a LocalCluster on every core (``workers`` processes), "serial" =
+    in this process, else the address of a running Dask scheduler (``tcp://host:8786``).
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = plan(model, runs, campaign_seed)
+    wanted = {t.encounter_id for t in tasks}
+    done = completed_ids(out) & wanted
+    todo = [t for t in tasks if t.encounter_id not in done]
+    batches = list(_chunks(todo, max(1, batch_size)))
+    stream = (
+        _serial(model, batches, base)
+        if scheduler == "serial"
+        else _dask(model, batches, base, scheduler, workers)
+    )
+    bar = _progress_bar(len(tasks), len(done), progress)
+    violations = sum(bool(r["violated_safety"]) for r in read_rows(out, done)) if done else 0
+    try:
+        for rows in stream if todo else iter(()):
+            write_batch(out, rows)
+            violations += sum(bool(r["violated_safety"]) for r in rows)
+            if bar is not None:
+                bar.update(len(rows))
+                bar.set_postfix(violations=violations)
+            if on_batch is not None:
+                on_batch(rows)
+    finally:
+        if bar is not None:
+            bar.close()
+    rows = read_rows(out, wanted)
+    write_encounters(out, rows)
+    return rows
+
+
+def _progress_bar(total: int, initial: int, enabled: bool) -> Any:
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, initial=initial, unit="enc", desc="encounters", smoothing=0.1)
+    bar.set_postfix(violations=0)
+    return bar
