@@ -30,6 +30,8 @@ vpc_avoider:
       engage_window_s: 0.4
       # slower LOS rotation uses the position rule [rad/s] (range 0 … 10)
       los_rate_threshold: 0.01
+      # on a collision course, an object ahead beyond this bearing is passed behind [rad] (range 0 … 1.5708)
+      pass_behind_bearing: 0.698131701
       # ε: stop when J_OPT ≤ ε after engaging (range 1e-09 … 1e+06)
       stop_threshold: 0.6
       # no stop before this long in AVOID [s] (range 0 … 10000)
@@ -40,6 +42,12 @@ vpc_avoider:
       on_feature_lost: "hold"
       # detections ignored this long after RESUME [s] (range 0 … 10000)
       rearm_delay_s: 5.0
+      # AVOID/HOLD ends (stop, resume) after this [s] (range 0.001 … 10000)
+      max_avoid_time_s: 30.0
+      # altitude floor (−z) the avoider never goes below [m] (range -10000 … 10000)
+      min_altitude_m: 0.3
+      # altitude ceiling (−z) the avoider never exceeds [m] (range -10000 … 10000)
+      max_altitude_m: 50.0
       # features stamped further ahead of the state are rejected [s] (range 0 … 60)
       max_feature_lead_s: 0.5
       # cruise/resume heading loop gain [1/s] (range 0.001 … 100)

@@ -153,3 +153,51 @@ def test_bad_inputs_are_counted_not_raised():
     assert avoider.counters.rejected_features == 1 and out.mode is Mode.CRUISE
     out = avoider.step(_state(0.08), FeatureMeasurement(0.08, 0.0, 0.1))  # on the pole
     assert avoider.counters.rejected_features == 2
+
+
+@pytest.mark.parametrize(
+    ("gamma_deg", "expected_side"),
+    [(60.0, -1.0), (-60.0, 1.0), (20.0, 1.0), (-20.0, -1.0), (150.0, 1.0)],
+)
+def test_constant_bearing_passes_behind_a_fast_crosser_and_away_from_a_slow_one(
+    gamma_deg, expected_side
+):
+    """Collision course (bearing constant): beyond pass_behind_bearing (40°) ahead, the
+    object is crossing faster than the aircraft: γ* takes the other side (pass behind it);
+    closer to the nose, or behind the beam, the side where it appears."""
+    avoider = VpcAvoider(VpcSettings().with_overrides(avoidance={"engage_window_s": 0.4}))
+    t, out = 0.0, None
+    while avoider.mode is Mode.CRUISE:
+        out = avoider.step(_state(t), _feature(t, sigma_deg=85.0, gamma_deg=gamma_deg))
+        t += 0.04
+    assert math.copysign(1.0, out.reference[4]) == expected_side
+
+
+def test_avoidance_ends_after_max_avoid_time():
+    settings = VpcSettings().with_overrides(
+        avoidance={"engage_window_s": 0.0, "max_avoid_time_s": 1.0, "stop_threshold": 1e-9}
+    )
+    avoider = VpcAvoider(settings)
+    t, stopped_at = 0.0, None
+    while t < 3.0 and stopped_at is None:
+        out = avoider.step(_state(t), _feature(t))
+        if "stopped_timeout" in out.events:
+            stopped_at = t
+        t += 0.04
+    assert stopped_at == pytest.approx(1.0, abs=0.041)
+    assert avoider.mode is Mode.RESUME
+
+
+def test_below_the_altitude_floor_the_vpc_thrust_is_replaced_by_a_climb():
+    settings = VpcSettings().with_overrides(
+        avoidance={"engage_window_s": 0.0, "min_altitude_m": 1.5}
+    )
+    avoider = VpcAvoider(settings)
+    hover = settings.model.hover_thrust_n
+    out = avoider.step(_state(0.0), _feature(0.0))  # at 1.0 m, below the 1.5 m floor
+    assert out.mode is Mode.AVOID
+    assert out.thrust_n > hover and out.v_down_ref < 0  # climbing back
+    assert avoider.counters.altitude_guarded == 1
+    inside = VpcAvoider(VpcSettings().with_overrides(avoidance={"engage_window_s": 0.0}))
+    inside.step(_state(0.0), _feature(0.0))
+    assert inside.counters.altitude_guarded == 0

@@ -87,6 +87,7 @@ class AvoiderCounters:
     predicted_features: int = 0
     engagements: int = 0
     stops: int = 0
+    altitude_guarded: int = 0  # control steps with the VPC thrust replaced at an envelope edge
     events: list[tuple[float, str]] = field(default_factory=list)
 
 
@@ -177,9 +178,15 @@ class VpcAvoider:
         times = np.array([w[0] for w in self._window])
         azimuth = np.unwrap([w[1] for w in self._window])
         rate = float(np.polyfit(times - times[0], azimuth, 1)[0])  # NED: > 0 turns right
-        if abs(rate) < a.los_rate_threshold:
-            return position_side
-        return 1.0 if rate > 0 else -1.0
+        if abs(rate) >= a.los_rate_threshold:
+            return 1.0 if rate > 0 else -1.0
+        # Constant bearing: a collision course. Then the object's ground velocity across the
+        # track points from its side towards the track, and at |γ| > 45° (90° crossing) it
+        # is faster than the aircraft; turning away would fly with it and be caught. Keep it
+        # on the other side instead: turn towards where it comes from and pass behind it.
+        if a.pass_behind_bearing < abs(feature.gamma) < math.pi / 2:
+            return -position_side
+        return position_side
 
     def _engage(self, state: AircraftState, feature: FeatureMeasurement) -> None:
         a = self.settings.avoidance
@@ -219,6 +226,8 @@ class VpcAvoider:
                 if a.on_feature_lost == "resume":
                     return self._stop(state, events, "stopped_feature_lost")
                 self.mode = Mode.HOLD
+        if state.time_s - self._engaged_at >= a.max_avoid_time_s:
+            return self._stop(state, events, "stopped_timeout")
         if self.mode is Mode.HOLD:
             hold = FlightCondition(
                 self.reference[0] if self.reference is not None else state.yaw,
@@ -242,10 +251,17 @@ class VpcAvoider:
         ):
             return self._stop(state, events, "stopped", result)
         v_down_next = float(result.states[1, 1]) if len(result.states) > 1 else state.v_down
+        thrust = float(result.command[0])
+        altitude = -float(state.position_ned[2])
+        if not a.min_altitude_m <= altitude <= a.max_altitude_m:
+            edge = min(max(altitude, a.min_altitude_m), a.max_altitude_m)
+            guard = self._cruise_output(state, [], FlightCondition(state.yaw, -edge, 0.0))
+            thrust, v_down_next = guard.thrust_n, guard.v_down_ref
+            self.counters.altitude_guarded += 1
         return AvoiderOutput(
             state.time_s,
             self.mode,
-            float(result.command[0]),
+            thrust,
             float(result.command[1]),
             self.settings.model.forward_speed_mps,
             0.0,

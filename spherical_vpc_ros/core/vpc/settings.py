@@ -185,11 +185,19 @@ class AvoidanceSettings:
     side_selection: SideSelection = "los_rate"  # how the spiral's side is chosen
     engage_window_s: float = 0.4  # detections collected before engaging (LOS-rate estimate)
     los_rate_threshold: float = 0.01  # rad/s; slower LOS rotation falls back to position
+    # On a collision course (LOS rate below the threshold) an object ahead at a bearing
+    # |γ| above this is crossing faster than the aircraft: pass behind it (π/2 = never).
+    pass_behind_bearing: float = math.radians(40.0)
     stop_threshold: float = 0.6  # ε on J_OPT
     min_avoid_time_s: float = 2.0  # J_OPT ≤ ε is only a stop after this long in AVOID
     lost_feature_timeout_s: float = 0.5  # predict the feature with the model this long
     on_feature_lost: LostBehaviour = "hold"
     rearm_delay_s: float = 5.0  # after RESUME, ignore detections this long
+    max_avoid_time_s: float = 30.0  # AVOID/HOLD never lasts longer: stop and resume
+    # Altitude envelope (m above the NED origin, −z) the avoider never leaves: outside it the
+    # VPC's thrust is replaced by the altitude hold towards the nearest edge.
+    min_altitude_m: float = 0.3
+    max_altitude_m: float = 50.0
     max_feature_lead_s: float = 0.5  # features stamped further ahead of the state: rejected
     # Cruise / resume: hold the pre-detection heading, altitude and forward speed.
     heading_gain: float = 1.0  # yaw-rate command per rad of heading error, 1/s
@@ -224,6 +232,21 @@ class AvoidanceSettings:
             "avoidance.los_rate_threshold",
             "≥ 0 rad/s",
             self.los_rate_threshold,
+        )
+        _require(
+            0 <= self.pass_behind_bearing <= math.pi / 2,
+            "avoidance.pass_behind_bearing",
+            "[0, π/2] rad",
+            self.pass_behind_bearing,
+        )
+        _require(
+            self.max_avoid_time_s > 0, "avoidance.max_avoid_time_s", "> 0 s", self.max_avoid_time_s
+        )
+        _require(
+            self.min_altitude_m < self.max_altitude_m,
+            "avoidance.min_altitude_m",
+            "< avoidance.max_altitude_m",
+            self.min_altitude_m,
         )
         for name in (
             "min_avoid_time_s",
