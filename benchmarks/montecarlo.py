@@ -20,7 +20,7 @@ from dask.distributed import LocalCluster
 
 from spherical_vpc_ros.sim.encounters import EncounterModel
 from spherical_vpc_ros.sim.montecarlo import run_campaign, same_outcomes
-from spherical_vpc_ros.sim.report import default_scenario_dir
+from spherical_vpc_ros.sim.report import default_encounter_model
 
 
 def main() -> None:
@@ -28,7 +28,7 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=48)
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    model = EncounterModel.from_yaml(default_scenario_dir().parent / "encounters.yaml")
+    model = EncounterModel.from_yaml(default_encounter_model())
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
         serial = run_campaign(

@@ -83,7 +83,7 @@ def test_an_interrupted_campaign_resumes_without_redoing_encounters(model, tmp_p
         run_campaign(
             model, 6, out, scheduler="serial", batch_size=2, progress=False, on_batch=interrupt
         )
-    assert montecarlo.completed_ids(out) == {0, 1}
+    assert set(montecarlo.completed(out)) == {0, 1}
     (out / "batches" / "batch-000000099-1.parquet").write_bytes(b"cut short")  # a torn write
     redone: list[int] = []
     rows = run_campaign(
@@ -132,6 +132,7 @@ def test_an_encounter_that_raises_is_recorded_and_the_campaign_goes_on(model, mo
     rows = montecarlo.run_batch(model, plan(model, 3))
     assert [bool(r["error"]) for r in rows] == [False, True, False]
     assert "FloatingPointError: boom" in rows[1]["error"]
+    assert rows[1].keys() == rows[0].keys()  # a failed row has every column of a good one
     stats = campaign_stats(rows)
     assert stats["overall"]["errors"] == 1 and stats["overall"]["runs"] == 3
 

@@ -10,10 +10,13 @@ Compiled code is cached next to this module (or in ``$NUMBA_CACHE_DIR``).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 from numba import njit
+
+from spherical_vpc_ros.core.angles import wrap_scalar
 
 # State layout: x = [n, e, d, v_fwd, v_lat, v_down, ψ, ω_z].
 N, E, D, V_FWD, V_LAT, V_DOWN, YAW, YAW_RATE = range(8)
@@ -24,9 +27,8 @@ MEASURED = (N, E, D, YAW)
 ACCEPTED, OUTLIER, DIVERGED = 0, 1, 2
 
 
-@njit(cache=True)
-def _wrap(angle: float) -> float:
-    return math.atan2(math.sin(angle), math.cos(angle))
+#: The project's (−π, π] wrap, compiled for use inside the kernels.
+_wrap = njit(cache=True)(wrap_scalar)
 
 
 @njit(cache=True)
@@ -116,8 +118,8 @@ def predict(
 @njit(cache=True)
 def fuse(
     x: np.ndarray, P: np.ndarray, R: np.ndarray, z: np.ndarray, gate: float
-) -> tuple[int, float, np.ndarray, np.ndarray]:
-    """(outcome, NIS, x⁺, P⁺) of fusing z = [n, e, d, ψ] (yaw residual wrapped).
+) -> tuple[int, np.ndarray, np.ndarray]:
+    """(outcome, x⁺, P⁺) of fusing z = [n, e, d, ψ] (yaw residual wrapped).
 
     OUTLIER (x, P returned unchanged) if the normalised innovation squared yᵀS⁻¹y exceeds
     ``gate`` or is NaN.
@@ -129,12 +131,12 @@ def fuse(
     S_inv = np.linalg.inv(_mul(H, PHT) + R)
     nis = y @ S_inv @ y
     if not nis <= gate:
-        return OUTLIER, nis, x, P
+        return OUTLIER, x, P
     K = _mul(PHT, S_inv)
     x_new = x + K @ y
     x_new[YAW] = _wrap(x_new[YAW])
     I_KH = np.eye(8) - _mul(K, H)
-    return ACCEPTED, nis, x_new, _sandwich(I_KH, P) + _sandwich(K, R)
+    return ACCEPTED, x_new, _sandwich(I_KH, P) + _sandwich(K, R)
 
 
 @njit(cache=True)
@@ -165,7 +167,7 @@ def predict_and_fuse(
     not plausible (the caller re-initialises).
     """
     x_pred, P_pred = predict(x, P, dt, yaw_rate_cmd, accel_down, yaw_damping, noise)
-    outcome, _, x_new, P_new = fuse(x_pred, P_pred, R, z, gate)
+    outcome, x_new, P_new = fuse(x_pred, P_pred, R, z, gate)
     if outcome == OUTLIER:
         return OUTLIER, x, P
     if not is_sane(x_new, P_new, max_abs_position_m):
@@ -173,9 +175,10 @@ def predict_and_fuse(
     return ACCEPTED, x_new, P_new
 
 
+@functools.cache
 def load_compiled() -> None:
-    """Compile or load the kernels now (≈ 0.1 s from the cache, seconds cold) rather than
-    on the first mocap sample, where it would stall the filter."""
+    """Compile or load the kernels now, once per process (≈ 0.1 s from the cache, seconds
+    cold), rather than on the first mocap sample, where it would stall the filter."""
     x, P = np.zeros(8), np.eye(8)
     predict_and_fuse(x, P, np.eye(4), np.zeros(4), 0.01, math.nan, 0.0, 1.0, np.ones(3), 1.0, 1.0)
     predict_and_fuse(x, P, np.eye(4), np.zeros(4), 0.01, 0.0, 0.0, 1.0, np.ones(3), 1.0, 1.0)

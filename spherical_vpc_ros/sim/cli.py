@@ -20,6 +20,7 @@ import numpy as np
 
 from spherical_vpc_ros.core.errors import ConfigError
 from spherical_vpc_ros.sim.report import (
+    default_encounter_model,
     default_scenario_dir,
     load_scenarios,
     results_table,
@@ -162,7 +163,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     from spherical_vpc_ros.sim.montecarlo_report import write_report
     from spherical_vpc_ros.sim.scenario import load_scenario
 
-    model_path = args.model or default_scenario_dir().parent / "encounters.yaml"
+    model_path = args.model or default_encounter_model()
     model = EncounterModel.from_yaml(model_path)
     base = load_scenario(args.base) if args.base else None
     start = time.perf_counter()

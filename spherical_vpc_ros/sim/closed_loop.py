@@ -165,15 +165,20 @@ def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> Simu
     return SimulationResult(scenario, series, metrics, events)
 
 
+def object_offsets(series: dict[str, np.ndarray], rows: Any = slice(None)) -> np.ndarray:
+    """Object minus aircraft position (world NED, m) at the control steps ``rows``, (n, 3)."""
+    return np.column_stack(
+        [series[f"object_{axis}"][rows] - series[axis][rows] for axis in ("north", "east", "down")]
+    )
+
+
 def _add_true_geometry(series: dict[str, np.ndarray]) -> None:
     """True range and de-rotated features, for all rows at once.
 
     De-rotating the body bearing by the *true* roll and pitch gives the line of sight in the
     level frame, Rz(−ψ)·(p_object − p_aircraft), so that is computed directly.
     """
-    los = np.column_stack(
-        [series[f"object_{axis}"] - series[axis] for axis in ("north", "east", "down")]
-    )
+    los = object_offsets(series)
     cy, sy = np.cos(series["yaw"]), np.sin(series["yaw"])
     level = np.column_stack(
         [cy * los[:, 0] + sy * los[:, 1], -sy * los[:, 0] + cy * los[:, 1], los[:, 2]]
@@ -238,8 +243,8 @@ def compute_metrics(
     """The per-run figures written to ``metrics.json``."""
     t = series["t"]
     min_index = int(np.argmin(series["range"]))
-    stop_times = [time_s for time_s, name in events if name.startswith("stopped")]
-    stop_time = stop_times[0] if stop_times else None
+    stops = [(time_s, name) for time_s, name in events if name.startswith("stopped")]
+    stop_time, stop_reason = stops[0] if stops else (None, None)
     avoiding = series["mode"] == MODE_CODES[Mode.AVOID]
     if np.any(avoiding):
         last = int(np.flatnonzero(avoiding)[-1])
@@ -260,6 +265,7 @@ def compute_metrics(
         "safety_radius_m": radius,
         "violated_safety": bool(series["range"][min_index] < radius),
         "stop_time_s": stop_time,
+        "stop_reason": stop_reason,  # "stopped" (J_OPT ≤ ε), "stopped_timeout", …
         "expected_stop_time_s": scenario.expected_stop_time_s,
         "engaged_time_s": next((ts for ts, n in events if n == "engaged"), None),
         "final_feature_error_deg": final_error,

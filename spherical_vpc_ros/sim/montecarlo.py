@@ -29,7 +29,12 @@ import numpy as np
 from spherical_vpc_ros.core.vpc.avoider import Mode
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
 from spherical_vpc_ros.core.vpc.solver import VpcSolver
-from spherical_vpc_ros.sim.closed_loop import MODE_CODES, SimulationResult, run_scenario
+from spherical_vpc_ros.sim.closed_loop import (
+    MODE_CODES,
+    SimulationResult,
+    object_offsets,
+    run_scenario,
+)
 from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter
 from spherical_vpc_ros.sim.scenario import Scenario
 
@@ -111,6 +116,7 @@ def encounter_outcome(result: SimulationResult) -> dict[str, Any]:
         "violated_safety": m["violated_safety"],
         "engaged_time_s": m["engaged_time_s"],
         "stop_time_s": m["stop_time_s"],
+        "stop_reason": m["stop_reason"] or "",
         "resumed": bool(np.any(s["mode"] == MODE_CODES[Mode.RESUME])),
         "engagements": events.count("engaged"),
         "feature_losses": events.count("feature_lost"),
@@ -130,8 +136,8 @@ def _failed_outcome() -> dict[str, Any]:
     nan = math.nan
     return {
         "min_range_m": nan, "min_range_time_s": nan, "safety_radius_m": nan,
-        "violated_safety": False,
-        "engaged_time_s": None, "stop_time_s": None, "resumed": False, "engagements": 0,
+        "violated_safety": False, "engaged_time_s": None, "stop_time_s": None,
+        "stop_reason": "", "resumed": False, "engagements": 0,
         "feature_losses": 0, "time_in_avoidance_s": nan, "altitude_excursion_m": nan,
         "min_altitude_m": nan, "extra_path_m": nan, "solver_failures": 0,
         "solver_ms_median": None, "duration_s": nan, "roc_cost": [], "roc_safe": [],
@@ -153,9 +159,7 @@ def _stop_decision_samples(result: SimulationResult) -> tuple[list[float], list[
     a = scenario.aircraft
     v_air = a.forward_speed_mps * np.array([math.cos(a.yaw), math.sin(a.yaw), 0.0])
     v_rel = np.asarray(scenario.object.velocity_ned, dtype=float) - v_air
-    r0 = np.column_stack(
-        [s[f"object_{axis}"][rows] - s[axis][rows] for axis in ("north", "east", "down")]
-    )
+    r0 = object_offsets(s, rows)
     speed2 = float(v_rel @ v_rel)
     t_cpa = np.zeros(len(rows)) if speed2 == 0 else np.clip(-(r0 @ v_rel) / speed2, 0, None)
     cpa = np.linalg.norm(r0 + t_cpa[:, None] * v_rel, axis=1)
@@ -185,16 +189,19 @@ def _batches_dir(out: Path) -> Path:
     return out / "batches"
 
 
-def completed_ids(out: Path) -> set[int]:
-    """Encounter ids already written under ``out`` (for resuming)."""
+def completed(out: Path) -> dict[int, bool]:
+    """{id: violated_safety} of the encounters already written under ``out`` (resuming)."""
     import pyarrow.parquet as pq
 
-    done: set[int] = set()
+    done: dict[int, bool] = {}
     for path in sorted(_batches_dir(out).glob("batch-*.parquet")):
         try:
-            done.update(pq.read_table(path, columns=["id"]).column("id").to_pylist())
+            table = pq.read_table(path, columns=["id", "violated_safety"])
         except Exception:  # a batch cut short by a crash: redo its encounters
             path.unlink()
+            continue
+        ids, violated = table.column("id").to_pylist(), table.column("violated_safety")
+        done.update(zip(ids, violated.to_pylist(), strict=True))
     return done
 
 
@@ -314,18 +321,18 @@ def run_campaign(
     out.mkdir(parents=True, exist_ok=True)
     tasks = plan(model, runs, campaign_seed)
     wanted = {t.encounter_id for t in tasks}
-    done = completed_ids(out) & wanted
+    done = {k: v for k, v in completed(out).items() if k in wanted}
     todo = [t for t in tasks if t.encounter_id not in done]
     batches = list(_chunks(todo, max(1, batch_size)))
-    stream = (
-        _serial(model, batches, base)
-        if scheduler == "serial"
-        else _dask(model, batches, base, scheduler, workers)
-    )
-    bar = _progress_bar(len(tasks), len(done), progress)
-    violations = sum(bool(r["violated_safety"]) for r in read_rows(out, done)) if done else 0
+    violations = sum(done.values())
+    bar = _progress_bar(len(tasks), len(done), violations, progress)
     try:
-        for rows in stream if todo else iter(()):
+        stream = (  # nothing left to run: no cluster either
+            _serial(model, batches, base)
+            if scheduler == "serial" or not batches
+            else _dask(model, batches, base, scheduler, workers)
+        )
+        for rows in stream:
             write_batch(out, rows)
             violations += sum(bool(r["violated_safety"]) for r in rows)
             if bar is not None:
@@ -341,11 +348,11 @@ def run_campaign(
     return rows
 
 
-def _progress_bar(total: int, initial: int, enabled: bool) -> Any:
+def _progress_bar(total: int, initial: int, violations: int, enabled: bool) -> Any:
     if not enabled:
         return None
     from tqdm import tqdm
 
     bar = tqdm(total=total, initial=initial, unit="enc", desc="encounters", smoothing=0.1)
-    bar.set_postfix(violations=0)
+    bar.set_postfix(violations=violations)
     return bar

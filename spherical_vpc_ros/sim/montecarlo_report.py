@@ -38,7 +38,7 @@ def _group_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
     n = len(ok)
     violations = sum(bool(r["violated_safety"]) for r in ok)
     miss = np.array([r["min_range_m"] for r in ok], dtype=float)
-    stops = [r["stop_time_s"] for r in ok if r["stop_time_s"] is not None]
+    reasons = [r.get("stop_reason") or "" for r in ok]  # absent in older batch files
     low, high = violation_interval(violations, n)
 
     def quantiles(values: np.ndarray) -> dict[str, float] | None:
@@ -58,7 +58,8 @@ def _group_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "violation_rate_95ci": [low, high],
         "miss_distance_m": quantiles(miss),
         "cpa_no_avoid_m_max": float(column("cpa_no_avoid_m").max()) if n else None,
-        "stop_rate": len(stops) / n if n else None,
+        "stop_rate": reasons.count("stopped") / n if n else None,  # J_OPT ≤ ε
+        "timeout_rate": reasons.count("stopped_timeout") / n if n else None,
         "resumed_rate": sum(bool(r["resumed"]) for r in ok) / n if n else None,
         "time_in_avoidance_s": quantiles(column("time_in_avoidance_s")),
         "altitude_excursion_m": quantiles(column("altitude_excursion_m")),
@@ -214,10 +215,11 @@ def _markdown(stats: dict[str, Any], title: str, with_roc: bool) -> str:
         "Violations: minimum range inside the safety sphere; interval: exact 95 % "
         "(Clopper–Pearson). Miss distance = minimum range over the run.",
         "",
-        "| class | runs | violations | rate [95 % CI] | miss min / p5 / median (m) | stopped | "
+        "| class | runs | violations | rate [95 % CI] | miss min / p5 / median (m) | "
+        "stopped (J ≤ ε) | timed out | "
         "resumed | avoiding median (s) | alt. excursion p95 (m) | extra path median (m) | "
         "solver failures |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     groups = [*stats["by_class"].items(), ("**all**", stats["overall"])]
     for name, g in groups:
@@ -226,7 +228,7 @@ def _markdown(stats: dict[str, Any], title: str, with_roc: bool) -> str:
             f"| {name} | {g['runs']} | {g['violations']} | {_fmt(g['violation_rate'])} "
             f"[{g['violation_rate_95ci'][0]:.3f}, {g['violation_rate_95ci'][1]:.3f}] | "
             f"{_fmt(miss.get('min'))} / {_fmt(miss.get('p5'))} / {_fmt(miss.get('median'))} | "
-            f"{_fmt(g['stop_rate'])} | {_fmt(g['resumed_rate'])} | "
+            f"{_fmt(g['stop_rate'])} | {_fmt(g['timeout_rate'])} | {_fmt(g['resumed_rate'])} | "
             f"{_fmt((g['time_in_avoidance_s'] or {}).get('median'), 1)} | "
             f"{_fmt((g['altitude_excursion_m'] or {}).get('p95'))} | "
             f"{_fmt((g['extra_path_m'] or {}).get('median'))} | {g['solver_failures']} |"

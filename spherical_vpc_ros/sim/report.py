@@ -27,6 +27,11 @@ def default_scenario_dir() -> Path:
     return source_tree
 
 
+def default_encounter_model() -> Path:
+    """``config/encounters.yaml`` next to the scenario directory (source tree or install)."""
+    return default_scenario_dir().parent / "encounters.yaml"
+
+
 def load_scenarios(paths: Iterable[Path]) -> list[Scenario]:
     """Scenario files given directly or as directories of ``*.yaml``."""
     files: list[Path] = []

@@ -257,7 +257,6 @@ class VpcSolver:
         None if the current plan cannot even be evaluated (the caller falls back).
         """
         current = self._controls.copy()
-        self._evaluation_current = False
         if merit_now is None:
             merit_now = self._merit()
         step = controls_next - current
