@@ -183,3 +183,10 @@ def test_cli_campaign_writes_parquet_stats_and_report(model, tmp_path):
     assert not math.isnan(
         float(pq.read_table(out / "encounters.parquet")["min_range_m"][0].as_py())
     )
+
+
+def test_stop_rate_counts_only_j_below_epsilon_stops_not_timeouts(model):
+    rows = montecarlo.run_batch(model, plan(model, 2))
+    rows[0]["stop_reason"], rows[1]["stop_reason"] = "stopped", "stopped_timeout"
+    group = campaign_stats(rows)["overall"]
+    assert group["stop_rate"] == 0.5 and group["timeout_rate"] == 0.5
