@@ -32,6 +32,22 @@ vpc_avoider:
       los_rate_threshold: 0.01
       # on a collision course, an object ahead beyond this bearing is passed behind [rad] (range 0 … 1.5708)
       pass_behind_bearing: 0.698131701
+      # γ* is at least this further aft than the object's first γ (never turn towards it) [rad] (range 0 … 3.14159)
+      turn_away_margin: 0.698131701
+      # largest magnitude of γ* chosen that way [rad] (range 0 … 3.14159)
+      max_gamma_ref: 2.617993878
+      # σ* brings the object at most this far towards the horizon from its first σ [rad] (range 0 … 1.5708)
+      sigma_toward_allowance: 0.261799388
+      # largest offset of σ* from the horizon (π/2) chosen that way [rad] (range 0 … 1.5708)
+      max_sigma_ref_offset: 1.047197551
+      # while avoiding, a line of sight turning slower is a collision course [rad/s] (range 0 … 10)
+      constant_bearing_rate: 0.03
+      # window over which the line-of-sight rate is measured [s] (range 0.001 … 60)
+      constant_bearing_window_s: 2.0
+      # the window starts this long after engaging [s] (range 0 … 60)
+      constant_bearing_settle_s: 2.0
+      # move γ* to the other side once on a constant bearing
+      switch_side_on_constant_bearing: true
       # ε: stop when J_OPT ≤ ε after engaging (range 1e-09 … 1e+06)
       stop_threshold: 0.6
       # no stop before this long in AVOID [s] (range 0 … 10000)

@@ -201,3 +201,88 @@ def test_below_the_altitude_floor_the_vpc_thrust_is_replaced_by_a_climb():
     inside = VpcAvoider(VpcSettings().with_overrides(avoidance={"engage_window_s": 0.0}))
     inside.step(_state(0.0), _feature(0.0))
     assert inside.counters.altitude_guarded == 0
+
+
+def _engage(avoider: VpcAvoider, sigma_deg: float, gamma_deg: float) -> tuple[float, object]:
+    t, out = 0.0, None
+    while avoider.mode is Mode.CRUISE:
+        out = avoider.step(_state(t), _feature(t, sigma_deg=sigma_deg, gamma_deg=gamma_deg))
+        t += 0.04
+    return t, out
+
+
+@pytest.mark.parametrize(
+    ("sigma_deg", "gamma_deg", "sigma_ref_deg", "gamma_ref_deg"),
+    [
+        (75.0, 8.0, 80.0, 110.0),  # near the nose: the paper's s*
+        (75.0, 100.0, 80.0, 140.0),  # aft of the beam: 40° further aft than first seen
+        (75.0, -170.0, 80.0, -150.0),  # overtaking from behind: at most 150°
+        (30.0, 8.0, 45.0, 110.0),  # far below: σ* no more than 15° towards the horizon
+        (170.0, 8.0, 150.0, 110.0),  # far above: the offset is capped at 60°
+    ],
+)
+def test_references_never_turn_the_aircraft_towards_the_object(
+    sigma_deg, gamma_deg, sigma_ref_deg, gamma_ref_deg
+):
+    avoider = VpcAvoider(
+        VpcSettings().with_overrides(
+            avoidance={"engage_window_s": 0.2, "side_selection": "position"}
+        )
+    )
+    _, out = _engage(avoider, sigma_deg, gamma_deg)
+    assert math.degrees(out.reference[3]) == pytest.approx(sigma_ref_deg)
+    assert math.degrees(out.reference[4]) == pytest.approx(gamma_ref_deg)
+
+
+def _avoid_with_world_bearing(
+    avoider: VpcAvoider, yaw_rate: float, until: float, gamma_deg: float = -60.0
+) -> list[tuple[float, str]]:
+    """Avoid with the object's *world* bearing turning at ``yaw_rate`` (the aircraft yaws at
+    that rate and sees the object at a fixed γ): 0 is a constant bearing."""
+    t, events = 0.0, []
+    while t < until:
+        out = avoider.step(_state(t, yaw=yaw_rate * t), _feature(t, 80.0, gamma_deg))
+        events += [(round(t, 2), e) for e in out.events]
+        t += 0.04
+    return events
+
+
+def test_a_constant_bearing_while_avoiding_moves_gamma_ref_to_the_other_side_once():
+    avoider = VpcAvoider(VpcSettings().with_overrides(avoidance={"engage_window_s": 0.4}))
+    events = _avoid_with_world_bearing(avoider, 0.0, 12.0)
+    assert [e for _, e in events].count("side_switched") == 1
+    assert avoider.counters.side_switches == 1
+    switched_at = next(t for t, e in events if e == "side_switched")
+    # engaged at 0.4 s, 2 s to settle, then a 2 s window (≥ 90 % of it sampled)
+    assert 0.4 + 2.0 + 1.8 <= switched_at <= 0.4 + 2.0 + 2.1
+    # γ = −60° on a constant bearing: passed behind first (γ* = +110°), then the other side
+    assert avoider.reference is not None
+    assert math.degrees(avoider.reference[4]) == pytest.approx(-110.0)
+
+
+def test_j_opt_below_epsilon_on_a_constant_bearing_is_not_a_stop():
+    """The feature sits on s* (J_OPT ≤ ε) but its world bearing does not turn: a faster
+    object keeping pace, not an escape. The paper's rule alone would stop after 2 s."""
+    settings = VpcSettings().with_overrides(
+        avoidance={"engage_window_s": 0.0, "side_selection": "position", "stop_threshold": 5.0}
+    )
+    avoider = VpcAvoider(settings)
+    avoider.step(_state(0.0), _feature(0.0, 80.0, 40.0))  # engage; J_OPT large: armed
+    assert avoider.mode is Mode.AVOID and avoider.last_output.cost > 5.0
+    # From 2 s (min_avoid_time_s) the paper's rule would stop; the first full window of the
+    # bearing watch ends at 2 s settle + 1.8 s.
+    events = _avoid_with_world_bearing(avoider, 0.0, 3.7, gamma_deg=110.0)
+    assert avoider.last_output.cost <= 5.0  # on s*
+    assert "stopped" not in [e for _, e in events] and avoider.mode is Mode.AVOID
+
+
+def test_a_turning_line_of_sight_keeps_the_side():
+    avoider = VpcAvoider(VpcSettings().with_overrides(avoidance={"engage_window_s": 0.4}))
+    events = _avoid_with_world_bearing(avoider, 0.1, 8.0)
+    assert "side_switched" not in [e for _, e in events]
+    off = VpcAvoider(
+        VpcSettings().with_overrides(
+            avoidance={"engage_window_s": 0.4, "switch_side_on_constant_bearing": False}
+        )
+    )
+    assert "side_switched" not in [e for _, e in _avoid_with_world_bearing(off, 0.0, 8.0)]

@@ -21,7 +21,8 @@ mocap:
   yaw_noise_rad: 0.003
 vpc:
   avoidance:
-    gamma_ref_deg: 120      # γ*: sign follows the side where the object first appears
-    sigma_ref_deg: 80      # σ*: mirrored about 90° if the object first appears above
+    reference_mode: fixed   # fig. 4 tracks the paper's s* as given (no choice of s* per encounter)
+    gamma_ref_deg: 120      # γ* = +120°: the object starts on the right
+    sigma_ref_deg: 80       # σ* = 80°: the object is below
     stop_threshold: 0.6     # ε on J_OPT
     min_avoid_time_s: 30.0  # spiral tracking (fig. 4): no stop within the run

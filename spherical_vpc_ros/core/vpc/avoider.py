@@ -31,6 +31,7 @@ import numpy as np
 from spherical_vpc_ros.core.angles import angle_diff, wrap_to_pi
 from spherical_vpc_ros.core.sphere import reduced_feature_rates
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
+from spherical_vpc_ros.core.vpc.bearing_monitor import BearingMonitor
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
 from spherical_vpc_ros.core.vpc.solver import SolveResult, VpcSolver
 
@@ -88,6 +89,7 @@ class AvoiderCounters:
     engagements: int = 0
     stops: int = 0
     altitude_guarded: int = 0  # control steps with the VPC thrust replaced at an envelope edge
+    side_switches: int = 0  # γ* moved to the other side: the object held a constant bearing
     events: list[tuple[float, str]] = field(default_factory=list)
 
 
@@ -108,6 +110,11 @@ class VpcAvoider:
         self._predicted: np.ndarray | None = None  # (σ, γ) propagated while the feature is lost
         self._last_time: float | None = None
         self._window: list[tuple[float, float, float]] = []  # (t, world LOS azimuth, σ)
+        a = settings.avoidance
+        self._bearing_watch = BearingMonitor(
+            a.constant_bearing_window_s, a.constant_bearing_settle_s, a.constant_bearing_rate
+        )
+        self._side_judged = False  # has this engagement's first window been judged?
         self.last_output: AvoiderOutput | None = None
 
     # ----------------------------------------------------------------- public API
@@ -188,17 +195,37 @@ class VpcAvoider:
             return -position_side
         return position_side
 
+    def _gamma_ref_magnitude(self, feature: FeatureMeasurement) -> float:
+        """|γ*|: the configured one, or further aft for an object first seen aft of it.
+
+        Reaching a γ* forward of the object's bearing would turn the aircraft towards it; for
+        an object approaching from behind (overtaking) that flies into its path.
+        """
+        a = self.settings.avoidance
+        wanted = abs(float(wrap_to_pi(feature.gamma))) + a.turn_away_margin
+        return min(max(abs(a.gamma_ref), wanted), a.max_gamma_ref)
+
+    def _sigma_ref_offset(self, feature: FeatureMeasurement) -> float:
+        """|σ* − π/2|: the configured one, or nearly the object's own when it is further off
+        the horizon: bringing it more than ``sigma_toward_allowance`` towards the horizon
+        would climb or descend towards it."""
+        a = self.settings.avoidance
+        wanted = abs(math.pi / 2 - feature.sigma) - a.sigma_toward_allowance
+        return max(abs(math.pi / 2 - a.sigma_ref), min(wanted, a.max_sigma_ref_offset))
+
     def _engage(self, state: AircraftState, feature: FeatureMeasurement) -> None:
         a = self.settings.avoidance
         if a.reference_mode == "fixed":
             sigma_ref, gamma_ref = a.sigma_ref, a.gamma_ref
         else:  # mirror onto the side where the object appears
-            offset = abs(math.pi / 2 - a.sigma_ref)
+            offset = self._sigma_ref_offset(feature)
             sigma_ref = (
                 math.pi / 2 - offset if feature.sigma <= math.pi / 2 else math.pi / 2 + offset
             )
-            gamma_ref = self._lateral_side(feature) * abs(a.gamma_ref)
+            gamma_ref = self._lateral_side(feature) * self._gamma_ref_magnitude(feature)
         self._window.clear()
+        self._bearing_watch.restart(state.time_s)
+        self._side_judged = False
         self.reference = np.array([state.yaw, 0.0, 0.0, sigma_ref, gamma_ref])
         self.mode = Mode.AVOID
         self._engaged_at = state.time_s
@@ -214,6 +241,7 @@ class VpcAvoider:
         if feature is not None:
             self._last_feature = feature
             self._predicted = np.array([feature.sigma, feature.gamma])
+            self._watch_bearing(state, feature, events)
             if self.mode is Mode.HOLD:
                 self.mode = Mode.AVOID
                 events.append("reacquired")
@@ -248,6 +276,7 @@ class VpcAvoider:
             and self._armed
             and elapsed >= a.min_avoid_time_s
             and result.cost <= a.stop_threshold
+            and self._bearing_watch.turning()  # J_OPT ≤ ε on a constant bearing is no escape
         ):
             return self._stop(state, events, "stopped", result)
         v_down_next = float(result.states[1, 1]) if len(result.states) > 1 else state.v_down
@@ -272,6 +301,28 @@ class VpcAvoider:
             tuple(events),
             v_down_next,
         )
+
+    def _watch_bearing(
+        self, state: AircraftState, feature: FeatureMeasurement, events: list[str]
+    ) -> None:
+        """Flying s* with the object on a constant bearing is a collision course (a faster
+        object keeps pace). Judged once, on the first full window after settling: then γ*
+        moves to the other side, which reverses the aircraft's velocity across the line of
+        sight. Later windows are not judged: far from a static object the line of sight
+        turns slowly too, and bearings alone cannot tell the two apart."""
+        if self.mode is not Mode.AVOID or self.reference is None:
+            return
+        self._bearing_watch.add(feature.time_s, state.yaw + feature.gamma, feature.sigma)
+        if self._side_judged or self._bearing_watch.line_of_sight_rate() is None:
+            return
+        self._side_judged = True
+        if self.settings.avoidance.switch_side_on_constant_bearing and (
+            self._bearing_watch.collision_course()
+        ):
+            self.reference[4] = -self.reference[4]
+            self.counters.side_switches += 1
+            self._bearing_watch.restart(state.time_s)
+            events.append("side_switched")
 
     def _stop(
         self,

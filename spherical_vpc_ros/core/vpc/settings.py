@@ -188,6 +188,21 @@ class AvoidanceSettings:
     # On a collision course (LOS rate below the threshold) an object ahead at a bearing
     # |γ| above this is crossing faster than the aircraft: pass behind it (π/2 = never).
     pass_behind_bearing: float = math.radians(40.0)
+    # Never turn towards the object: |γ*| is at least its first bearing |γ₀| plus this margin
+    # (an object seen aft, e.g. overtaking, is kept further aft), but at most max_gamma_ref.
+    turn_away_margin: float = math.radians(40.0)
+    max_gamma_ref: float = math.radians(150.0)
+    # Likewise |σ* − π/2| is at least the object's first |σ₀ − π/2| less the allowance (the
+    # paper's σ* brings a nearby object a little towards the horizon), up to the maximum.
+    sigma_toward_allowance: float = math.radians(15.0)
+    max_sigma_ref_offset: float = math.radians(60.0)
+    # While avoiding, a line of sight turning slower than constant_bearing_rate (rad/s) over
+    # constant_bearing_window_s, measured from constant_bearing_settle_s after engaging, is
+    # a collision course: γ* changes side (once). J_OPT ≤ ε stops only with it turning.
+    constant_bearing_rate: float = 0.03
+    constant_bearing_window_s: float = 2.0
+    constant_bearing_settle_s: float = 2.0
+    switch_side_on_constant_bearing: bool = True
     stop_threshold: float = 0.6  # ε on J_OPT
     min_avoid_time_s: float = 2.0  # J_OPT ≤ ε is only a stop after this long in AVOID
     lost_feature_timeout_s: float = 0.5  # predict the feature with the model this long
@@ -218,6 +233,38 @@ class AvoidanceSettings:
             self.sigma_ref,
         )
         _require(abs(self.gamma_ref) <= math.pi, "avoidance.gamma_ref", "[−π, π]", self.gamma_ref)
+        _require(
+            0 <= self.turn_away_margin <= math.pi,
+            "avoidance.turn_away_margin",
+            "[0, π] rad",
+            self.turn_away_margin,
+        )
+        _require(
+            abs(self.gamma_ref) <= self.max_gamma_ref <= math.pi,
+            "avoidance.max_gamma_ref",
+            "[|γ*|, π] rad",
+            self.max_gamma_ref,
+        )
+        _require(
+            0 <= self.sigma_toward_allowance <= math.pi / 2,
+            "avoidance.sigma_toward_allowance",
+            "[0, π/2] rad",
+            self.sigma_toward_allowance,
+        )
+        _require(
+            abs(math.pi / 2 - self.sigma_ref) <= self.max_sigma_ref_offset < math.pi / 2,
+            "avoidance.max_sigma_ref_offset",
+            "[|σ* − π/2|, π/2) rad",
+            self.max_sigma_ref_offset,
+        )
+        for name in ("constant_bearing_rate", "constant_bearing_settle_s"):
+            _require(getattr(self, name) >= 0, f"avoidance.{name}", "≥ 0", getattr(self, name))
+        _require(
+            self.constant_bearing_window_s > 0,
+            "avoidance.constant_bearing_window_s",
+            "> 0 s",
+            self.constant_bearing_window_s,
+        )
         _require(
             self.stop_threshold > 0, "avoidance.stop_threshold", "> 0 (ε)", self.stop_threshold
         )
