@@ -32,6 +32,8 @@ vpc_avoider:
       los_rate_threshold: 0.01
       # on a collision course, an object ahead beyond this bearing is passed behind [rad] (range 0 … 1.5708)
       pass_behind_bearing: 0.698131701
+      # within this of the nose / horizon the side is the preference (turn right, pass above) [rad] (range 0 … 0.785398)
+      side_deadband: 0.052359878
       # γ* is at least this further aft than the object's first γ (never turn towards it) [rad] (range 0 … 3.14159)
       turn_away_margin: 0.698131701
       # largest magnitude of γ* chosen that way [rad] (range 0 … 3.14159)
@@ -56,6 +58,10 @@ vpc_avoider:
       lost_feature_timeout_s: 0.5
       # 'hold' (stop and wait) or 'resume'
       on_feature_lost: "hold"
+      # HOLD ends (stop, resume) after this [s] (range 0 … 10000)
+      max_hold_s: 5.0
+      # feature losses allowed in one engagement; the next one resumes (range 0 … 1000)
+      max_feature_losses: 3
       # detections ignored this long after RESUME [s] (range 0 … 10000)
       rearm_delay_s: 5.0
       # AVOID/HOLD ends (stop, resume) after this [s] (range 0.001 … 10000)
@@ -64,6 +70,8 @@ vpc_avoider:
       min_altitude_m: 0.3
       # altitude ceiling (−z) the avoider never exceeds [m] (range -10000 … 10000)
       max_altitude_m: 50.0
+      # while avoiding, the altitude stays this close to the one held before [m] (range 0.001 … 10000)
+      max_altitude_excursion_m: 3.0
       # features stamped further ahead of the state are rejected [s] (range 0 … 60)
       max_feature_lead_s: 0.5
       # cruise/resume heading loop gain [1/s] (range 0.001 … 100)

@@ -286,3 +286,76 @@ def test_a_turning_line_of_sight_keeps_the_side():
         )
     )
     assert "side_switched" not in [e for _, e in _avoid_with_world_bearing(off, 0.0, 8.0)]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_an_object_dead_ahead_gets_the_same_side_whatever_the_noise(seed):
+    """σ ≈ 90°, γ ≈ 0 with 1° noise: the documented preference (object left and below:
+    turn right, pass above), not the sign of the last noisy sample."""
+    rng = np.random.default_rng(seed)
+    avoider = VpcAvoider(VpcSettings())
+    t, out = 0.0, None
+    while avoider.mode is Mode.CRUISE:
+        sigma, gamma = 90.0 + rng.normal(0, 1.0), rng.normal(0, 1.0)
+        out = avoider.step(_state(t), _feature(t, sigma_deg=sigma, gamma_deg=gamma))
+        t += 0.04
+    assert math.degrees(out.reference[3]) == pytest.approx(80.0)
+    assert math.degrees(out.reference[4]) == pytest.approx(-110.0)
+
+
+def test_outside_the_deadband_the_side_follows_the_object():
+    avoider = VpcAvoider(VpcSettings().with_overrides(avoidance={"side_selection": "position"}))
+    t, out = 0.0, None
+    while avoider.mode is Mode.CRUISE:
+        out = avoider.step(_state(t), _feature(t, sigma_deg=95.0, gamma_deg=5.0))
+        t += 0.04
+    assert math.degrees(out.reference[3]) == pytest.approx(100.0)  # above: σ* > 90°
+    assert math.degrees(out.reference[4]) == pytest.approx(110.0)  # right: γ* > 0
+
+
+def test_hold_is_bounded_and_then_resumes():
+    settings = VpcSettings().with_overrides(avoidance={"engage_window_s": 0.0, "max_hold_s": 2.0})
+    avoider = VpcAvoider(settings)
+    avoider.step(_state(0.0), _feature(0.0))
+    t, modes, stopped_at = 0.04, set(), None
+    while t < 10.0 and stopped_at is None:
+        out = avoider.step(_state(t), None)
+        modes.add(out.mode)
+        if "stopped_hold_timeout" in out.events:
+            stopped_at = t
+        t += 0.04
+    assert Mode.HOLD in modes
+    # last feature at 0 s, predicted for lost_feature_timeout_s = 0.5 s, then 2 s of HOLD
+    assert stopped_at == pytest.approx(2.5, abs=0.05)
+    assert avoider.mode is Mode.RESUME
+
+
+def test_a_feature_lost_again_and_again_resumes_instead_of_chattering():
+    settings = VpcSettings().with_overrides(
+        avoidance={"engage_window_s": 0.0, "max_feature_losses": 2, "max_hold_s": 100.0}
+    )
+    avoider = VpcAvoider(settings)
+    t, names = 0.0, []
+    while t < 20.0 and avoider.mode is not Mode.RESUME:
+        seen = (t % 2.0) < 0.6  # 0.6 s seen, 1.4 s lost: a feature at the edge of view
+        out = avoider.step(_state(t), _feature(t) if seen else None)
+        names += list(out.events)
+        t += 0.04
+    assert names.count("feature_lost") == 3 and names.count("reacquired") == 2
+    assert names[-1] == "stopped_feature_lost" and avoider.mode is Mode.RESUME
+
+
+def test_the_altitude_stays_within_the_excursion_of_the_held_altitude():
+    settings = VpcSettings().with_overrides(
+        avoidance={"engage_window_s": 0.0, "max_altitude_excursion_m": 0.5}
+    )
+    avoider = VpcAvoider(settings)
+    hover = settings.model.hover_thrust_n
+    avoider.step(_state(0.0), _feature(0.0))  # holds 1.0 m: band [0.5, 1.5] m
+    high = AircraftState(time_s=0.04, position_ned=np.array([0.0, 0.0, -1.8]))
+    out = avoider.step(high, _feature(0.04))
+    assert out.thrust_n < hover and out.v_down_ref > 0  # descending back into the band
+    assert avoider.counters.altitude_guarded == 1
+    inside = AircraftState(time_s=0.08, position_ned=np.array([0.0, 0.0, -1.4]))
+    avoider.step(inside, _feature(0.08))
+    assert avoider.counters.altitude_guarded == 1

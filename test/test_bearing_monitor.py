@@ -24,7 +24,7 @@ def test_rate_is_the_turn_rate_of_the_direction_on_the_sphere(azimuth_rate, sigm
     _feed(monitor, azimuth_rate, sigma, 3.0)
     # A direction at colatitude σ turning by α̇ in azimuth moves at sin σ · |α̇| rad/s.
     assert monitor.line_of_sight_rate() == pytest.approx(math.sin(sigma) * abs(azimuth_rate))
-    assert monitor.turning() and not monitor.collision_course()
+    assert not monitor.collision_course()
 
 
 def test_constant_bearing_is_a_collision_course_only_after_settling_and_a_full_window():
@@ -33,7 +33,7 @@ def test_constant_bearing_is_a_collision_course_only_after_settling_and_a_full_w
     _feed(monitor, 0.0, 1.2, 2.5)  # only 1.5 s collected after the 1 s settle
     assert monitor.line_of_sight_rate() is None and not monitor.collision_course()
     _feed(monitor, 0.0, 1.2, 3.2)
-    assert monitor.collision_course() and not monitor.turning()
+    assert monitor.collision_course()
     assert monitor.line_of_sight_rate() == pytest.approx(0.0, abs=1e-9)
 
 

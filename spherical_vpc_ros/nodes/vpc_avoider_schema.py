@@ -99,6 +99,25 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         0.0,
         PI / 2,
     ),
+    "avoidance.max_altitude_excursion_m": (
+        "m",
+        "while avoiding, the altitude stays this close to the one held before",
+        1e-3,
+        1e4,
+    ),
+    "avoidance.side_deadband": (
+        "rad",
+        "within this of the nose / horizon the side is the preference (turn right, pass above)",
+        0.0,
+        PI / 4,
+    ),
+    "avoidance.max_hold_s": ("s", "HOLD ends (stop, resume) after this", 0.0, 1e4),
+    "avoidance.max_feature_losses": (
+        "",
+        "feature losses allowed in one engagement; the next one resumes",
+        0,
+        1000,
+    ),
     "avoidance.turn_away_margin": (
         "rad",
         "γ* is at least this further aft than the object's first γ (never turn towards it)",

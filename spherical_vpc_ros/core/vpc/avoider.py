@@ -11,11 +11,16 @@
   right (turn left, pass behind it), one turning left keeps it on the left. For a static
   object both rules agree; for a crossing object ``position`` can turn the aircraft into
   the object's path. A line of sight turning slower than ``los_rate_threshold`` falls back
-  to ``position``. It stops the first time J_OPT ≤ ε once avoidance
-  has engaged for ``min_avoid_time_s`` and J_OPT has been above ε (J starts large).
+  to ``position``. Beyond the paper: s* never turns the aircraft towards the object
+  (|γ*| ≥ |γ₀| + margin, σ* not much nearer the horizon than σ₀), and a constant world
+  bearing on the first window after settling (a faster object keeping pace,
+  :mod:`.bearing_monitor`) moves γ* to the other side once. It stops the first time
+  J_OPT ≤ ε once avoidance has engaged for ``min_avoid_time_s``, J_OPT has been above ε
+  (J starts large) and that window has been judged.
 * HOLD – the feature has been lost for longer than ``lost_feature_timeout_s`` (after being
   predicted with the model until then) and ``on_feature_lost = hold``: stop forward motion,
-  hold altitude and heading until it is seen again (then AVOID resumes).
+  hold altitude and heading until it is seen again (then AVOID resumes) — for at most
+  ``max_hold_s``, and at most ``max_feature_losses`` times an engagement; then RESUME.
 * RESUME – after the stop: return to the flight condition held before detection; new
   detections are ignored for ``rearm_delay_s``, then CRUISE.
 """
@@ -32,6 +37,7 @@ from spherical_vpc_ros.core.angles import angle_diff, wrap_to_pi
 from spherical_vpc_ros.core.sphere import reduced_feature_rates
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
 from spherical_vpc_ros.core.vpc.bearing_monitor import BearingMonitor
+from spherical_vpc_ros.core.vpc.reference_choice import WindowSample, choose_references
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
 from spherical_vpc_ros.core.vpc.solver import SolveResult, VpcSolver
 
@@ -109,12 +115,13 @@ class VpcAvoider:
         self._last_feature: FeatureMeasurement | None = None
         self._predicted: np.ndarray | None = None  # (σ, γ) propagated while the feature is lost
         self._last_time: float | None = None
-        self._window: list[tuple[float, float, float]] = []  # (t, world LOS azimuth, σ)
+        self._window: list[WindowSample] = []  # the detections before engaging
         a = settings.avoidance
         self._bearing_watch = BearingMonitor(
             a.constant_bearing_window_s, a.constant_bearing_settle_s, a.constant_bearing_rate
         )
         self._side_judged = False  # has this engagement's first window been judged?
+        self._losses = 0  # feature losses (AVOID → HOLD) in this engagement
         self.last_output: AvoiderOutput | None = None
 
     # ----------------------------------------------------------------- public API
@@ -173,59 +180,17 @@ class VpcAvoider:
             > self.settings.avoidance.lost_feature_timeout_s
         ):
             self._window.clear()  # a stale partial window says nothing about the LOS rate
-        self._window.append((feature.time_s, state.yaw + feature.gamma, feature.sigma))
+        self._window.append(
+            (feature.time_s, state.yaw + feature.gamma, feature.sigma, feature.gamma)
+        )
         return feature.time_s - self._window[0][0] >= self.settings.avoidance.engage_window_s
 
-    def _lateral_side(self, feature: FeatureMeasurement) -> float:
-        """+1 to keep the object on the right (γ* > 0), −1 on the left."""
-        a = self.settings.avoidance
-        position_side = 1.0 if float(wrap_to_pi(feature.gamma)) >= 0 else -1.0
-        if a.side_selection == "position" or len(self._window) < 3:
-            return position_side
-        times = np.array([w[0] for w in self._window])
-        azimuth = np.unwrap([w[1] for w in self._window])
-        rate = float(np.polyfit(times - times[0], azimuth, 1)[0])  # NED: > 0 turns right
-        if abs(rate) >= a.los_rate_threshold:
-            return 1.0 if rate > 0 else -1.0
-        # Constant bearing: a collision course. Then the object's ground velocity across the
-        # track points from its side towards the track, and at |γ| > 45° (90° crossing) it
-        # is faster than the aircraft; turning away would fly with it and be caught. Keep it
-        # on the other side instead: turn towards where it comes from and pass behind it.
-        if a.pass_behind_bearing < abs(feature.gamma) < math.pi / 2:
-            return -position_side
-        return position_side
-
-    def _gamma_ref_magnitude(self, feature: FeatureMeasurement) -> float:
-        """|γ*|: the configured one, or further aft for an object first seen aft of it.
-
-        Reaching a γ* forward of the object's bearing would turn the aircraft towards it; for
-        an object approaching from behind (overtaking) that flies into its path.
-        """
-        a = self.settings.avoidance
-        wanted = abs(float(wrap_to_pi(feature.gamma))) + a.turn_away_margin
-        return min(max(abs(a.gamma_ref), wanted), a.max_gamma_ref)
-
-    def _sigma_ref_offset(self, feature: FeatureMeasurement) -> float:
-        """|σ* − π/2|: the configured one, or nearly the object's own when it is further off
-        the horizon: bringing it more than ``sigma_toward_allowance`` towards the horizon
-        would climb or descend towards it."""
-        a = self.settings.avoidance
-        wanted = abs(math.pi / 2 - feature.sigma) - a.sigma_toward_allowance
-        return max(abs(math.pi / 2 - a.sigma_ref), min(wanted, a.max_sigma_ref_offset))
-
     def _engage(self, state: AircraftState, feature: FeatureMeasurement) -> None:
-        a = self.settings.avoidance
-        if a.reference_mode == "fixed":
-            sigma_ref, gamma_ref = a.sigma_ref, a.gamma_ref
-        else:  # mirror onto the side where the object appears
-            offset = self._sigma_ref_offset(feature)
-            sigma_ref = (
-                math.pi / 2 - offset if feature.sigma <= math.pi / 2 else math.pi / 2 + offset
-            )
-            gamma_ref = self._lateral_side(feature) * self._gamma_ref_magnitude(feature)
+        sigma_ref, gamma_ref = choose_references(self.settings.avoidance, self._window, feature)
         self._window.clear()
         self._bearing_watch.restart(state.time_s)
         self._side_judged = False
+        self._losses = 0
         self.reference = np.array([state.yaw, 0.0, 0.0, sigma_ref, gamma_ref])
         self.mode = Mode.AVOID
         self._engaged_at = state.time_s
@@ -251,9 +216,13 @@ class VpcAvoider:
             lost_for = state.time_s - (self._last_feature.time_s if self._last_feature else 0.0)
             if self.mode is Mode.AVOID and lost_for > a.lost_feature_timeout_s:
                 events.append("feature_lost")
-                if a.on_feature_lost == "resume":
+                self._losses += 1
+                # Resume rather than chatter AVOID ↔ HOLD on a feature at the edge of view.
+                if a.on_feature_lost == "resume" or self._losses > a.max_feature_losses:
                     return self._stop(state, events, "stopped_feature_lost")
                 self.mode = Mode.HOLD
+            elif self.mode is Mode.HOLD and lost_for > a.lost_feature_timeout_s + a.max_hold_s:
+                return self._stop(state, events, "stopped_hold_timeout")  # no endless hover
         if state.time_s - self._engaged_at >= a.max_avoid_time_s:
             return self._stop(state, events, "stopped_timeout")
         if self.mode is Mode.HOLD:
@@ -276,14 +245,15 @@ class VpcAvoider:
             and self._armed
             and elapsed >= a.min_avoid_time_s
             and result.cost <= a.stop_threshold
-            and self._bearing_watch.turning()  # J_OPT ≤ ε on a constant bearing is no escape
+            and self._side_judged  # J_OPT ≤ ε on a constant bearing is no escape
         ):
             return self._stop(state, events, "stopped", result)
         v_down_next = float(result.states[1, 1]) if len(result.states) > 1 else state.v_down
         thrust = float(result.command[0])
         altitude = -float(state.position_ned[2])
-        if not a.min_altitude_m <= altitude <= a.max_altitude_m:
-            edge = min(max(altitude, a.min_altitude_m), a.max_altitude_m)
+        floor, ceiling = self._altitude_band()
+        if not floor <= altitude <= ceiling:
+            edge = min(max(altitude, floor), ceiling)
             guard = self._cruise_output(state, [], FlightCondition(state.yaw, -edge, 0.0))
             thrust, v_down_next = guard.thrust_n, guard.v_down_ref
             self.counters.altitude_guarded += 1
@@ -323,6 +293,16 @@ class VpcAvoider:
             self.counters.side_switches += 1
             self._bearing_watch.restart(state.time_s)
             events.append("side_switched")
+
+    def _altitude_band(self) -> tuple[float, float]:
+        """[floor, ceiling] of altitude (−z, m) while avoiding: the envelope, and at most
+        ``max_altitude_excursion_m`` from the altitude held before the encounter."""
+        a = self.settings.avoidance
+        held = -self.hold.down if self.hold is not None else math.nan
+        if not math.isfinite(held):
+            return a.min_altitude_m, a.max_altitude_m
+        excursion = a.max_altitude_excursion_m
+        return max(a.min_altitude_m, held - excursion), min(a.max_altitude_m, held + excursion)
 
     def _stop(
         self,

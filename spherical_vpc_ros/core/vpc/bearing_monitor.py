@@ -57,11 +57,6 @@ class BearingMonitor:
         azimuth_rate = float(np.polyfit(t, np.unwrap(azimuth), 1)[0])
         return abs(math.sin(float(np.mean(sigma))) * azimuth_rate)
 
-    def turning(self) -> bool:
-        """True when a full window shows the line of sight turning at least at the threshold."""
-        rate = self.line_of_sight_rate()
-        return rate is not None and rate >= self.rate_threshold
-
     def collision_course(self) -> bool:
         """True when a full window shows the line of sight turning slower than the threshold."""
         rate = self.line_of_sight_rate()

@@ -188,6 +188,9 @@ class AvoidanceSettings:
     # On a collision course (LOS rate below the threshold) an object ahead at a bearing
     # |γ| above this is crossing faster than the aircraft: pass behind it (π/2 = never).
     pass_behind_bearing: float = math.radians(40.0)
+    # Within this of the nose (γ) or the horizon (σ), averaged over the engage window, the
+    # side is a fixed preference (object left: turn right; object below: pass above).
+    side_deadband: float = math.radians(3.0)
     # Never turn towards the object: |γ*| is at least its first bearing |γ₀| plus this margin
     # (an object seen aft, e.g. overtaking, is kept further aft), but at most max_gamma_ref.
     turn_away_margin: float = math.radians(40.0)
@@ -207,12 +210,15 @@ class AvoidanceSettings:
     min_avoid_time_s: float = 2.0  # J_OPT ≤ ε is only a stop after this long in AVOID
     lost_feature_timeout_s: float = 0.5  # predict the feature with the model this long
     on_feature_lost: LostBehaviour = "hold"
+    max_hold_s: float = 5.0  # HOLD (feature lost) never lasts longer: stop and resume
+    max_feature_losses: int = 3  # the next loss in one engagement stops (no chatter)
     rearm_delay_s: float = 5.0  # after RESUME, ignore detections this long
     max_avoid_time_s: float = 30.0  # AVOID/HOLD never lasts longer: stop and resume
     # Altitude envelope (m above the NED origin, −z) the avoider never leaves: outside it the
     # VPC's thrust is replaced by the altitude hold towards the nearest edge.
     min_altitude_m: float = 0.3
     max_altitude_m: float = 50.0
+    max_altitude_excursion_m: float = 3.0  # nor further than this from the held altitude
     max_feature_lead_s: float = 0.5  # features stamped further ahead of the state: rejected
     # Cruise / resume: hold the pre-detection heading, altitude and forward speed.
     heading_gain: float = 1.0  # yaw-rate command per rad of heading error, 1/s
@@ -244,6 +250,25 @@ class AvoidanceSettings:
             "avoidance.max_gamma_ref",
             "[|γ*|, π] rad",
             self.max_gamma_ref,
+        )
+        _require(
+            self.max_altitude_excursion_m > 0,
+            "avoidance.max_altitude_excursion_m",
+            "> 0 m",
+            self.max_altitude_excursion_m,
+        )
+        _require(self.max_hold_s >= 0, "avoidance.max_hold_s", "≥ 0 s", self.max_hold_s)
+        _require(
+            self.max_feature_losses >= 0,
+            "avoidance.max_feature_losses",
+            "≥ 0",
+            self.max_feature_losses,
+        )
+        _require(
+            0 <= self.side_deadband <= math.pi / 4,
+            "avoidance.side_deadband",
+            "[0, π/4] rad",
+            self.side_deadband,
         )
         _require(
             0 <= self.sigma_toward_allowance <= math.pi / 2,

@@ -1,0 +1,111 @@
+"""The choice of the reference features s* = (σ*, γ*) when avoidance engages (§IV-A, and
+beyond the paper).
+
+Pure functions of the avoidance settings, the detections collected before engaging (the
+*engage window*: time, world azimuth ψ + γ, σ, γ of each) and the latest feature:
+
+* vertical side: σ* mirrored to the object's side of the horizon, judged on the window's
+  mean σ; within ``side_deadband`` of the horizon the preference is "object below" (pass
+  above it, away from the ground);
+* lateral side: the rule of the road on the line of sight's world turn rate
+  (``side_selection = los_rate``) or the object's side (``position``, the paper); within
+  ``side_deadband`` of the nose the preference is "object left" (turn right, as the rules
+  of the air ask of aircraft meeting head-on); on a constant bearing an object ahead beyond
+  ``pass_behind_bearing`` is passed behind;
+* magnitudes that never turn the aircraft towards the object: |γ*| ≥ |γ₀| +
+  ``turn_away_margin`` (≤ ``max_gamma_ref``), |σ* − π/2| ≥ |σ₀ − π/2| −
+  ``sigma_toward_allowance`` (≤ ``max_sigma_ref_offset``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from spherical_vpc_ros.core.angles import wrap_to_pi
+from spherical_vpc_ros.core.state import FeatureMeasurement
+from spherical_vpc_ros.core.vpc.settings import AvoidanceSettings
+
+#: One detection of the engage window: (t, world azimuth ψ + γ, σ, γ), rad and s.
+WindowSample = tuple[float, float, float, float]
+
+
+def choose_references(
+    settings: AvoidanceSettings, window: Sequence[WindowSample], feature: FeatureMeasurement
+) -> tuple[float, float]:
+    """(σ*, γ*) for an engagement on ``feature`` after the detections ``window``."""
+    if settings.reference_mode == "fixed":
+        return settings.sigma_ref, settings.gamma_ref
+    sigma_mean, gamma_mean = window_means(window, feature)
+    offset = sigma_ref_offset(settings, feature)
+    below = sigma_mean <= math.pi / 2 + settings.side_deadband
+    sigma_ref = math.pi / 2 - offset if below else math.pi / 2 + offset
+    side = lateral_side(settings, window, feature, gamma_mean)
+    return sigma_ref, side * gamma_ref_magnitude(settings, feature)
+
+
+def window_means(
+    window: Sequence[WindowSample], feature: FeatureMeasurement
+) -> tuple[float, float]:
+    """(σ, γ) averaged over the window (γ on the circle); the feature's if it is empty."""
+    if not window:
+        return feature.sigma, float(wrap_to_pi(feature.gamma))
+    sigma = float(np.mean([w[2] for w in window]))
+    gamma = float(np.angle(np.mean(np.exp(1j * np.array([w[3] for w in window])))))
+    return sigma, gamma
+
+
+def position_side(settings: AvoidanceSettings, gamma_mean: float) -> float:
+    """+1 if the object is on the right; within ``side_deadband`` of the nose −1 (object
+    left: turn right) rather than whichever side the noise picks."""
+    if abs(gamma_mean) < settings.side_deadband:
+        return -1.0
+    return 1.0 if gamma_mean >= 0 else -1.0
+
+
+def lateral_side(
+    settings: AvoidanceSettings,
+    window: Sequence[WindowSample],
+    feature: FeatureMeasurement,
+    gamma_mean: float,
+) -> float:
+    """+1 to keep the object on the right (γ* > 0), −1 on the left."""
+    by_position = position_side(settings, gamma_mean)
+    if settings.side_selection == "position" or len(window) < 4:
+        return by_position
+    times = np.array([w[0] for w in window])
+    azimuth = np.unwrap([w[1] for w in window])
+    fit, covariance = np.polyfit(times - times[0], azimuth, 1, cov=True)
+    rate = float(fit[0])  # NED: > 0 turns right
+    # A rate is only a rate when it stands out of the fit's noise (3 standard errors):
+    # otherwise its sign is the measurement noise's.
+    significant = abs(rate) >= 3.0 * math.sqrt(max(float(covariance[0, 0]), 0.0))
+    if abs(rate) >= settings.los_rate_threshold and significant:
+        return 1.0 if rate > 0 else -1.0
+    # Constant bearing: a collision course. Then the object's ground velocity across the
+    # track points from its side towards the track, and at |γ| > 45° (90° crossing) it is
+    # faster than the aircraft; turning away would fly with it and be caught. Keep it on
+    # the other side instead: turn towards where it comes from and pass behind it.
+    if settings.pass_behind_bearing < abs(feature.gamma) < math.pi / 2:
+        return -by_position
+    return by_position
+
+
+def gamma_ref_magnitude(settings: AvoidanceSettings, feature: FeatureMeasurement) -> float:
+    """|γ*|: the configured one, or further aft for an object first seen aft of it.
+
+    Reaching a γ* forward of the object's bearing would turn the aircraft towards it; for
+    an object approaching from behind (overtaking) that flies into its path.
+    """
+    wanted = abs(float(wrap_to_pi(feature.gamma))) + settings.turn_away_margin
+    return min(max(abs(settings.gamma_ref), wanted), settings.max_gamma_ref)
+
+
+def sigma_ref_offset(settings: AvoidanceSettings, feature: FeatureMeasurement) -> float:
+    """|σ* − π/2|: the configured one, or nearly the object's own when it is further off the
+    horizon: bringing it more than ``sigma_toward_allowance`` towards the horizon would
+    climb or descend towards it."""
+    wanted = abs(math.pi / 2 - feature.sigma) - settings.sigma_toward_allowance
+    return max(abs(math.pi / 2 - settings.sigma_ref), min(wanted, settings.max_sigma_ref_offset))
