@@ -64,6 +64,8 @@ vpc_avoider:
       max_feature_losses: 3
       # detections ignored this long after RESUME [s] (range 0 … 10000)
       rearm_delay_s: 5.0
+      # after an engagement, an object aft and drifting aft does not engage again
+      ignore_passed_objects: true
       # AVOID/HOLD ends (stop, resume) after this [s] (range 0.001 … 10000)
       max_avoid_time_s: 30.0
       # altitude floor (−z) the avoider never goes below [m] (range -10000 … 10000)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +13,7 @@ from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
 from spherical_vpc_ros.core.vpc.avoider import Mode, VpcAvoider
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
 from spherical_vpc_ros.sim.closed_loop import run_scenario
-from spherical_vpc_ros.sim.scenario import scenario_from_dict
+from spherical_vpc_ros.sim.scenario import load_scenario, scenario_from_dict
 
 
 def _state(t: float, **kw) -> AircraftState:
@@ -359,3 +361,54 @@ def test_the_altitude_stays_within_the_excursion_of_the_held_altitude():
     inside = AircraftState(time_s=0.08, position_ned=np.array([0.0, 0.0, -1.4]))
     avoider.step(inside, _feature(0.08))
     assert avoider.counters.altitude_guarded == 1
+
+
+def _after_one_engagement() -> tuple[VpcAvoider, float]:
+    settings = VpcSettings().with_overrides(
+        avoidance={"engage_window_s": 0.4, "max_avoid_time_s": 1.0, "rearm_delay_s": 0.5}
+    )
+    avoider = VpcAvoider(settings)
+    t = 0.0
+    while avoider.mode is not Mode.RESUME:
+        avoider.step(_state(t), _feature(t))
+        t += 0.04
+    while avoider.mode is not Mode.CRUISE:
+        avoider.step(_state(t), None)
+        t += 0.04
+    return avoider, t
+
+
+def test_an_object_left_behind_does_not_engage_again_but_a_new_one_ahead_does():
+    avoider, t = _after_one_engagement()
+    start = t
+    while t < start + 3.0:  # aft and drifting aft at 0.1 rad/s: being left behind
+        gamma = 120.0 + math.degrees(0.1 * (t - start))
+        avoider.step(_state(t), _feature(t, gamma_deg=gamma))
+        t += 0.04
+    assert avoider.mode is Mode.CRUISE and avoider.counters.engagements == 1
+    assert avoider.counters.passed_ignored >= 5
+    assert [e for _, e in avoider.counters.events].count("passed_object_ignored") == 1
+    while avoider.mode is Mode.CRUISE and t < start + 5.0:  # something ahead now
+        avoider.step(_state(t), _feature(t, gamma_deg=10.0))
+        t += 0.04
+    assert avoider.mode is Mode.AVOID and avoider.counters.engagements == 2
+
+
+def test_an_object_closing_from_behind_still_engages():
+    avoider, t = _after_one_engagement()
+    start = t
+    while avoider.mode is Mode.CRUISE and t < start + 3.0:  # aft, moving forward
+        gamma = 160.0 - math.degrees(0.1 * (t - start))
+        avoider.step(_state(t), _feature(t, gamma_deg=gamma))
+        t += 0.04
+    assert avoider.mode is Mode.AVOID and avoider.counters.passed_ignored == 0
+
+
+def test_a_long_flight_past_a_static_object_engages_once():
+    """Fig. 5 flown on for 90 s: before, it engaged again each time re-arming (3 times)."""
+    scenario = load_scenario(Path(__file__).resolve().parents[1] / "config/scenarios/fig5.yaml")
+    scenario = dataclasses.replace(scenario, duration_s=90.0, stop_after_resume_s=None)
+    result = run_scenario(scenario)
+    names = [e for _, e in result.events]
+    assert names.count("engaged") == 1 and "passed_object_ignored" in names
+    assert not result.metrics["violated_safety"]

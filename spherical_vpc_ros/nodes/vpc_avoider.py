@@ -357,6 +357,10 @@ class VpcAvoiderNode(Node):
             "solver_failures": solver.failures,
             "features_rejected_by_avoider": self.avoider.counters.rejected_features,
             "states_rejected_by_avoider": self.avoider.counters.rejected_states,
+            "engagements": self.avoider.counters.engagements,
+            "side_switches": self.avoider.counters.side_switches,
+            "passed_objects_ignored": self.avoider.counters.passed_ignored,
+            "altitude_guarded_steps": self.avoider.counters.altitude_guarded,
             "last_solve_ms": f"{solve_ms:.3f}",
             "compiled": self.avoider.solver.compiled,
         }

@@ -105,6 +105,12 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         1e-3,
         1e4,
     ),
+    "avoidance.ignore_passed_objects": (
+        "",
+        "after an engagement, an object aft and drifting aft does not engage again",
+        None,
+        None,
+    ),
     "avoidance.side_deadband": (
         "rad",
         "within this of the nose / horizon the side is the preference (turn right, pass above)",

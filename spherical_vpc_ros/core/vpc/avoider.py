@@ -22,7 +22,8 @@
   hold altitude and heading until it is seen again (then AVOID resumes) — for at most
   ``max_hold_s``, and at most ``max_feature_losses`` times an engagement; then RESUME.
 * RESUME – after the stop: return to the flight condition held before detection; new
-  detections are ignored for ``rearm_delay_s``, then CRUISE.
+  detections are ignored for ``rearm_delay_s``, then CRUISE, where an object being left
+  behind (aft and drifting aft, ``ignore_passed_objects``) does not engage again.
 """
 
 from __future__ import annotations
@@ -37,7 +38,11 @@ from spherical_vpc_ros.core.angles import angle_diff, wrap_to_pi
 from spherical_vpc_ros.core.sphere import reduced_feature_rates
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
 from spherical_vpc_ros.core.vpc.bearing_monitor import BearingMonitor
-from spherical_vpc_ros.core.vpc.reference_choice import WindowSample, choose_references
+from spherical_vpc_ros.core.vpc.reference_choice import (
+    WindowSample,
+    aft_drift,
+    choose_references,
+)
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
 from spherical_vpc_ros.core.vpc.solver import SolveResult, VpcSolver
 
@@ -96,6 +101,7 @@ class AvoiderCounters:
     stops: int = 0
     altitude_guarded: int = 0  # control steps with the VPC thrust replaced at an envelope edge
     side_switches: int = 0  # γ* moved to the other side: the object held a constant bearing
+    passed_ignored: int = 0  # engage windows not engaged: the object is being left behind
     events: list[tuple[float, str]] = field(default_factory=list)
 
 
@@ -122,6 +128,8 @@ class VpcAvoider:
         )
         self._side_judged = False  # has this engagement's first window been judged?
         self._losses = 0  # feature losses (AVOID → HOLD) in this engagement
+        self._passed_reported = False  # event passed_object_ignored sent since re-arming
+        self._passed_memory = False  # the object last judged is being left behind
         self.last_output: AvoiderOutput | None = None
 
     # ----------------------------------------------------------------- public API
@@ -148,6 +156,7 @@ class VpcAvoider:
             and state.time_s - self._stopped_at >= self.settings.avoidance.rearm_delay_s
         ):
             self.mode = Mode.CRUISE
+            self._passed_reported = False
             events.append("rearmed")
         if (
             self.mode is Mode.CRUISE
@@ -155,8 +164,15 @@ class VpcAvoider:
             and feature is not None
             and self._window_complete(state, feature)
         ):
-            self._engage(state, feature)
-            events.append("engaged")
+            if self._passed_before_engaging():
+                self._window.clear()
+                self.counters.passed_ignored += 1
+                if not self._passed_reported:  # one event per re-arm, the count for all
+                    events.append("passed_object_ignored")
+                    self._passed_reported = True
+            else:
+                self._engage(state, feature)
+                events.append("engaged")
         if self.mode in (Mode.AVOID, Mode.HOLD):
             output = self._avoid(state, feature if fresh else None, events)
         else:
@@ -168,6 +184,19 @@ class VpcAvoider:
         return output
 
     # ----------------------------------------------------------------- modes
+    def _passed_before_engaging(self) -> bool:
+        """After an engagement, an object being left behind does not engage again: once its
+        line of sight is seen drifting aft it is remembered as passed until a window shows
+        it forward of the beam or moving forward (closing)."""
+        if not self.settings.avoidance.ignore_passed_objects or self.counters.engagements == 0:
+            return False
+        drift = aft_drift(self._window)
+        if self._passed_memory:
+            self._passed_memory = drift is not None and drift >= 0.0
+        else:
+            self._passed_memory = drift is not None and drift > 0.0
+        return self._passed_memory
+
     def _capture(self, state: AircraftState) -> FlightCondition:
         speed = self.settings.model.forward_speed_mps
         return FlightCondition(state.yaw, float(state.position_ned[2]), speed)

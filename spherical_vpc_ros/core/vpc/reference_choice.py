@@ -109,3 +109,21 @@ def sigma_ref_offset(settings: AvoidanceSettings, feature: FeatureMeasurement) -
     climb or descend towards it."""
     wanted = abs(math.pi / 2 - feature.sigma) - settings.sigma_toward_allowance
     return max(abs(math.pi / 2 - settings.sigma_ref), min(wanted, settings.max_sigma_ref_offset))
+
+
+def aft_drift(window: Sequence[WindowSample]) -> float | None:
+    """How fast |γ| grows over the window (rad/s; 0 unless 3 standard errors out of the
+    noise), or None unless the object stays aft of the beam all along.
+
+    > 0: the line of sight drifts aft, the object is being left behind (the virtual-point
+    equivalent of a shrinking image); < 0: it moves forward (closing from behind).
+    """
+    if len(window) < 4:
+        return None
+    magnitude = np.abs(np.array([float(wrap_to_pi(w[3])) for w in window]))
+    if not np.all(magnitude > math.pi / 2):
+        return None
+    times = np.array([w[0] for w in window])
+    fit, covariance = np.polyfit(times - times[0], magnitude, 1, cov=True)
+    slope = float(fit[0])
+    return slope if abs(slope) > 3.0 * math.sqrt(max(float(covariance[0, 0]), 0.0)) else 0.0

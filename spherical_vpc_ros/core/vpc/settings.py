@@ -212,7 +212,10 @@ class AvoidanceSettings:
     on_feature_lost: LostBehaviour = "hold"
     max_hold_s: float = 5.0  # HOLD (feature lost) never lasts longer: stop and resume
     max_feature_losses: int = 3  # the next loss in one engagement stops (no chatter)
-    rearm_delay_s: float = 5.0  # after RESUME, ignore detections this long
+    rearm_delay_s: float = 5.0
+    # After an engagement, an object aft of the beam drifting further aft (being left behind)
+    # does not engage again; one closing, or seen forward of the beam, still does.
+    ignore_passed_objects: bool = True  # after RESUME, ignore detections this long
     max_avoid_time_s: float = 30.0  # AVOID/HOLD never lasts longer: stop and resume
     # Altitude envelope (m above the NED origin, −z) the avoider never leaves: outside it the
     # VPC's thrust is replaced by the altitude hold towards the nearest edge.
