@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -9,7 +10,13 @@ import numpy as np
 import pytest
 
 from spherical_vpc_ros.core.errors import ConfigError
-from spherical_vpc_ros.sim.encounters import EncounterModel, cpa_no_avoid, draw_encounter
+from spherical_vpc_ros.sim.encounters import (
+    EncounterModel,
+    cpa_no_avoid,
+    draw_encounter,
+    escape_time,
+    time_to_sphere,
+)
 
 MODEL_FILE = Path(__file__).resolve().parents[1] / "config" / "encounters.yaml"
 MODEL = EncounterModel.from_yaml(MODEL_FILE)
@@ -77,3 +84,42 @@ def test_same_seed_same_encounter_other_seed_other():
 def test_bad_encounter_models_are_refused(data, message):
     with pytest.raises(ConfigError, match=message):
         EncounterModel.from_dict(data)
+
+
+def _first_inside_sphere(scenario, dt: float = 0.0005) -> float:
+    """Independent oracle: step both straight lines until the distance drops below R."""
+    t = np.arange(0.0, scenario.duration_s + dt, dt)[:, None]
+    psi = scenario.aircraft.yaw
+    v_a = scenario.aircraft.forward_speed_mps * np.array([math.cos(psi), math.sin(psi), 0.0])
+    aircraft = np.array(scenario.aircraft.position_ned) + t * v_a
+    obj = np.array(scenario.object.position_ned) + t * np.array(scenario.object.velocity_ned)
+    inside = np.flatnonzero(
+        np.linalg.norm(obj - aircraft, axis=1) < scenario.object.safety_radius_m
+    )
+    return float(t[inside[0], 0]) if len(inside) else math.inf
+
+
+@pytest.mark.parametrize("name", ["head_on", "overtaking", "crossing_left", "static"])
+def test_time_to_sphere_matches_stepping_the_straight_lines(name):
+    for seed in range(20):
+        scenario, params = draw_encounter(MODEL, name, seed)
+        assert params["time_to_sphere_s"] == pytest.approx(
+            _first_inside_sphere(scenario), abs=1e-3
+        )
+
+
+def test_an_object_detected_at_the_sphere_closing_fast_is_unavoidable():
+    scenario, params = draw_encounter(MODEL, "head_on", 3)
+    assert not params["unavoidable"]  # the model's encounters leave 10–20 s
+    close = dataclasses.replace(
+        scenario,
+        aircraft=dataclasses.replace(scenario.aircraft, position_ned=(0.0, 0.0, -1.0), yaw=0.0),
+        object=dataclasses.replace(
+            scenario.object, position_ned=(0.6, 0.0, -1.0), velocity_ned=(-0.6, 0.0, 0.0)
+        ),
+    )
+    # reaches the sphere in 0.1 m / 0.8 m/s = 0.125 s; escaping needs at least the 0.4 s
+    # engage window plus 0.5 m at hypot(0.2, 0.4) m/s
+    assert time_to_sphere(close) == pytest.approx(0.125)
+    a = close.vpc.avoidance.engage_window_s + close.sensor.delay_s
+    assert escape_time(close, 0.0) == pytest.approx(a + 0.5 / math.hypot(0.2, 0.4))

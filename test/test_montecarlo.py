@@ -190,3 +190,16 @@ def test_stop_rate_counts_only_j_below_epsilon_stops_not_timeouts(model):
     rows[0]["stop_reason"], rows[1]["stop_reason"] = "stopped", "stopped_timeout"
     group = campaign_stats(rows)["overall"]
     assert group["stop_rate"] == 0.5 and group["timeout_rate"] == 0.5
+
+
+def test_unavoidable_encounters_are_counted_apart_from_the_avoidable_violations(model):
+    rows = montecarlo.run_batch(model, plan(model, 3))
+    for row, (violated, unavoidable) in zip(
+        rows, [(True, True), (True, False), (False, False)], strict=True
+    ):
+        row["violated_safety"], row["unavoidable"] = violated, unavoidable
+    group = campaign_stats(rows)["overall"]
+    assert group["violations"] == 2  # the totals keep every violation
+    assert group["unavoidable"] == 1 and group["unavoidable_violations"] == 1
+    assert group["avoidable_violations"] == 1
+    assert group["avoidable_violation_rate_95ci"] == list(violation_interval(1, 2))

@@ -185,13 +185,15 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     print(
         f"{overall['runs']} encounters in {time.perf_counter() - start:.0f} s: "
         f"{overall['violations']} violations (95 % CI {low:.3f}–{high:.3f}), "
-        f"{overall['errors']} errors, {overall['solver_failures']} solver failures"
+        f"{overall['errors']} errors, {overall['solver_failures']} solver failures; "
+        f"{overall['unavoidable']} unavoidable ({overall['unavoidable_violations']} violated)"
     )
     for name, group in stats["by_class"].items():
         miss = group["miss_distance_m"] or {}
         print(
             f"  {name:16s} {group['violations']:4d}/{group['runs']:<5d} "
-            f"min miss {miss.get('min', float('nan')):.2f} m"
+            f"min miss {miss.get('min', float('nan')):.2f} m, "
+            f"{group['unavoidable']} unavoidable"
         )
     print(f"written to {args.out}/ (encounters.parquet, stats.json, report.md)")
     return 0

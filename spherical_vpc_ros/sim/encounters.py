@@ -151,6 +151,39 @@ def cpa_no_avoid(scenario: Scenario) -> tuple[float, float]:
     return float(np.linalg.norm(r0 + v_rel * t)), t
 
 
+def time_to_sphere(scenario: Scenario) -> float:
+    """Seconds from the first possible detection until the object, both flying straight
+    on, comes inside the safety sphere (0 if already inside; inf if it never does)."""
+    heading = scenario.aircraft.yaw
+    v_a = scenario.aircraft.forward_speed_mps * np.array(
+        [math.cos(heading), math.sin(heading), 0.0]
+    )
+    v_rel = np.array(scenario.object.velocity_ned) - v_a
+    t0 = max(0.0, scenario.sensor.detect_after_s)
+    r0 = np.array(scenario.object.position_ned) - np.array(scenario.aircraft.position_ned)
+    r0 = r0 + v_rel * t0
+    radius = scenario.object.safety_radius_m
+    # |r0 + v t| = R: a t² + b t + c = 0
+    a, b, c = float(v_rel @ v_rel), 2.0 * float(r0 @ v_rel), float(r0 @ r0) - radius**2
+    if c <= 0.0:
+        return 0.0
+    disc = b * b - 4 * a * c
+    if a == 0.0 or disc < 0.0 or b >= 0.0:
+        return math.inf
+    return (-b - math.sqrt(disc)) / (2 * a)
+
+
+def escape_time(scenario: Scenario, cpa_m: float) -> float:
+    """A lower bound on the time the aircraft needs to keep the sphere: the engage window
+    and the sensor delay, then moving the miss distance out to the safety radius at once
+    at its full speed across the path, horizontally and vertically together
+    (hypot(v, v_z max)) — no turn, no acceleration."""
+    speed = math.hypot(scenario.aircraft.forward_speed_mps, scenario.vpc.bounds.v_z_max)
+    gap = max(0.0, scenario.object.safety_radius_m - cpa_m)
+    reaction = scenario.vpc.avoidance.engage_window_s + scenario.sensor.delay_s
+    return reaction + gap / speed
+
+
 def draw_encounter(
     model: EncounterModel, class_name: str, seed: int, *, base: Scenario | None = None
 ) -> tuple[Scenario, dict[str, Any]]:
@@ -209,6 +242,7 @@ def draw_encounter(
         ),
     )
     cpa, cpa_time = cpa_no_avoid(scenario)
+    to_sphere, needed = time_to_sphere(scenario), escape_time(scenario, cpa)
     params = {
         "class": class_name,
         "seed": seed,
@@ -225,5 +259,10 @@ def draw_encounter(
         "miss_probability": p_miss,
         "cpa_no_avoid_m": cpa,
         "cpa_no_avoid_time_s": cpa_time,
+        # Physics leaves no escape: the object reaches the sphere before even the lower
+        # bound on the escape time (see escape_time); reported apart, never a success.
+        "time_to_sphere_s": to_sphere,
+        "escape_time_s": needed,
+        "unavoidable": bool(to_sphere < needed),
     }
     return scenario, params

@@ -40,6 +40,8 @@ def _group_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
     miss = np.array([r["min_range_m"] for r in ok], dtype=float)
     reasons = [r.get("stop_reason") or "" for r in ok]  # absent in older batch files
     low, high = violation_interval(violations, n)
+    avoidable = [r for r in ok if not r.get("unavoidable", False)]
+    avoidable_violations = sum(bool(r["violated_safety"]) for r in avoidable)
 
     def quantiles(values: np.ndarray) -> dict[str, float] | None:
         if len(values) == 0:
@@ -56,6 +58,13 @@ def _group_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "violations": violations,
         "violation_rate": violations / n if n else None,
         "violation_rate_95ci": [low, high],
+        # Unavoidable encounters (sim.encounters.escape_time) apart: still in the totals.
+        "unavoidable": n - len(avoidable),
+        "unavoidable_violations": violations - avoidable_violations,
+        "avoidable_violations": avoidable_violations,
+        "avoidable_violation_rate_95ci": list(
+            violation_interval(avoidable_violations, len(avoidable))
+        ),
         "miss_distance_m": quantiles(miss),
         "cpa_no_avoid_m_max": float(column("cpa_no_avoid_m").max()) if n else None,
         "stop_rate": reasons.count("stopped") / n if n else None,  # J_OPT ≤ ε
@@ -213,13 +222,17 @@ def _markdown(stats: dict[str, Any], title: str, with_roc: bool) -> str:
         f"# {title}",
         "",
         "Violations: minimum range inside the safety sphere; interval: exact 95 % "
-        "(Clopper–Pearson). Miss distance = minimum range over the run.",
+        "(Clopper–Pearson). Miss distance = minimum range over the run. Unavoidable: the "
+        "object reaches the sphere before the lower bound on the escape time (engage window "
+        "+ delay + the miss to the safety radius at full speed across the path); counted in "
+        "the violations, and apart.",
         "",
-        "| class | runs | violations | rate [95 % CI] | miss min / p5 / median (m) | "
+        "| class | runs | violations | rate [95 % CI] | unavoidable (violated) | "
+        "avoidable violations [95 % CI] | miss min / p5 / median (m) | "
         "stopped (J ≤ ε) | timed out | "
         "resumed | avoiding median (s) | alt. excursion p95 (m) | extra path median (m) | "
         "solver failures |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     groups = [*stats["by_class"].items(), ("**all**", stats["overall"])]
     for name, g in groups:
@@ -227,6 +240,9 @@ def _markdown(stats: dict[str, Any], title: str, with_roc: bool) -> str:
         lines.append(
             f"| {name} | {g['runs']} | {g['violations']} | {_fmt(g['violation_rate'])} "
             f"[{g['violation_rate_95ci'][0]:.3f}, {g['violation_rate_95ci'][1]:.3f}] | "
+            f"{g['unavoidable']} ({g['unavoidable_violations']}) | {g['avoidable_violations']} "
+            f"[{g['avoidable_violation_rate_95ci'][0]:.3f}, "
+            f"{g['avoidable_violation_rate_95ci'][1]:.3f}] | "
             f"{_fmt(miss.get('min'))} / {_fmt(miss.get('p5'))} / {_fmt(miss.get('median'))} | "
             f"{_fmt(g['stop_rate'])} | {_fmt(g['timeout_rate'])} | {_fmt(g['resumed_rate'])} | "
             f"{_fmt((g['time_in_avoidance_s'] or {}).get('median'), 1)} | "
