@@ -42,6 +42,8 @@ vpc_avoider:
       sigma_toward_allowance: 0.261799388
       # largest offset of σ* from the horizon (π/2) chosen that way [rad] (range 0 … 1.5708)
       max_sigma_ref_offset: 1.047197551
+      # smallest offset of σ* from the horizon for an object first seen aft of the beam [rad] (range 0 … 1.5708)
+      aft_sigma_ref_offset: 0.523598776
       # while avoiding, a line of sight turning slower is a collision course [rad/s] (range 0 … 10)
       constant_bearing_rate: 0.03
       # window over which the line-of-sight rate is measured [s] (range 0.001 … 60)
@@ -74,6 +76,8 @@ vpc_avoider:
       max_altitude_m: 50.0
       # while avoiding, the altitude stays this close to the one held before [m] (range 0.001 … 10000)
       max_altitude_excursion_m: 3.0
+      # the altitude guard also acts on the altitude predicted this far ahead [s] (range 0 … 60)
+      altitude_guard_lead_s: 1.0
       # features stamped further ahead of the state are rejected [s] (range 0 … 60)
       max_feature_lead_s: 0.5
       # cruise/resume heading loop gain [1/s] (range 0.001 … 100)

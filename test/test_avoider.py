@@ -217,8 +217,8 @@ def _engage(avoider: VpcAvoider, sigma_deg: float, gamma_deg: float) -> tuple[fl
     ("sigma_deg", "gamma_deg", "sigma_ref_deg", "gamma_ref_deg"),
     [
         (75.0, 8.0, 80.0, 110.0),  # near the nose: the paper's s*
-        (75.0, 100.0, 80.0, 140.0),  # aft of the beam: 40° further aft than first seen
-        (75.0, -170.0, 80.0, -150.0),  # overtaking from behind: at most 150°
+        (75.0, 100.0, 60.0, 140.0),  # aft of the beam: 40° further aft, σ* 30° off
+        (75.0, -170.0, 60.0, -150.0),  # overtaking from behind: at most 150°
         (30.0, 8.0, 45.0, 110.0),  # far below: σ* no more than 15° towards the horizon
         (170.0, 8.0, 150.0, 110.0),  # far above: the offset is capped at 60°
     ],
@@ -412,3 +412,18 @@ def test_a_long_flight_past_a_static_object_engages_once():
     names = [e for _, e in result.events]
     assert names.count("engaged") == 1 and "passed_object_ignored" in names
     assert not result.metrics["violated_safety"]
+
+
+@pytest.mark.parametrize(("lead_s", "guarded"), [(1.0, True), (0.0, False)])
+def test_the_altitude_guard_acts_before_a_descent_reaches_the_floor(lead_s, guarded):
+    settings = VpcSettings().with_overrides(
+        avoidance={"engage_window_s": 0.0, "altitude_guard_lead_s": lead_s}
+    )
+    avoider = VpcAvoider(settings)
+    avoider.step(_state(0.0), _feature(0.0))
+    # 0.5 m up, 0.2 m above the 0.3 m floor, descending at 0.4 m/s: there in 0.5 s
+    sinking = AircraftState(time_s=0.04, position_ned=np.array([0.0, 0.0, -0.5]), v_down=0.4)
+    out = avoider.step(sinking, _feature(0.04))
+    assert (avoider.counters.altitude_guarded == 1) is guarded
+    if guarded:  # braking the descent at the present altitude
+        assert out.thrust_n > settings.model.hover_thrust_n and out.v_down_ref == 0.0

@@ -22,14 +22,26 @@ MODEL_FILE = Path(__file__).resolve().parents[1] / "config" / "encounters.yaml"
 MODEL = EncounterModel.from_yaml(MODEL_FILE)
 
 
-def _straight_line_cpa(scenario, dt: float = 0.001) -> float:
-    """Independent oracle: step both straight lines and take the smallest distance."""
+def _straight_line_distances(scenario, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Independent oracle: step both straight lines; (times, distances)."""
     t = np.arange(0.0, scenario.duration_s + dt, dt)[:, None]
     psi = scenario.aircraft.yaw
     v_a = scenario.aircraft.forward_speed_mps * np.array([math.cos(psi), math.sin(psi), 0.0])
     aircraft = np.array(scenario.aircraft.position_ned) + t * v_a
     obj = np.array(scenario.object.position_ned) + t * np.array(scenario.object.velocity_ned)
-    return float(np.min(np.linalg.norm(obj - aircraft, axis=1)))
+    return t[:, 0], np.linalg.norm(obj - aircraft, axis=1)
+
+
+def _straight_line_cpa(scenario, dt: float = 0.001) -> float:
+    """The smallest stepped distance."""
+    return float(np.min(_straight_line_distances(scenario, dt)[1]))
+
+
+def _first_inside_sphere(scenario, dt: float = 0.0005) -> float:
+    """The first stepped time with the distance below the safety radius."""
+    t, distance = _straight_line_distances(scenario, dt)
+    inside = np.flatnonzero(distance < scenario.object.safety_radius_m)
+    return float(t[inside[0]]) if len(inside) else math.inf
 
 
 @pytest.mark.parametrize("name", sorted(MODEL.classes))
@@ -84,19 +96,6 @@ def test_same_seed_same_encounter_other_seed_other():
 def test_bad_encounter_models_are_refused(data, message):
     with pytest.raises(ConfigError, match=message):
         EncounterModel.from_dict(data)
-
-
-def _first_inside_sphere(scenario, dt: float = 0.0005) -> float:
-    """Independent oracle: step both straight lines until the distance drops below R."""
-    t = np.arange(0.0, scenario.duration_s + dt, dt)[:, None]
-    psi = scenario.aircraft.yaw
-    v_a = scenario.aircraft.forward_speed_mps * np.array([math.cos(psi), math.sin(psi), 0.0])
-    aircraft = np.array(scenario.aircraft.position_ned) + t * v_a
-    obj = np.array(scenario.object.position_ned) + t * np.array(scenario.object.velocity_ned)
-    inside = np.flatnonzero(
-        np.linalg.norm(obj - aircraft, axis=1) < scenario.object.safety_radius_m
-    )
-    return float(t[inside[0], 0]) if len(inside) else math.inf
 
 
 @pytest.mark.parametrize("name", ["head_on", "overtaking", "crossing_left", "static"])

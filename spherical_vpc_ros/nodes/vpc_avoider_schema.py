@@ -111,6 +111,12 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         None,
         None,
     ),
+    "avoidance.altitude_guard_lead_s": (
+        "s",
+        "the altitude guard also acts on the altitude predicted this far ahead",
+        0.0,
+        60.0,
+    ),
     "avoidance.side_deadband": (
         "rad",
         "within this of the nose / horizon the side is the preference (turn right, pass above)",
@@ -140,6 +146,12 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "avoidance.max_sigma_ref_offset": (
         "rad",
         "largest offset of σ* from the horizon (π/2) chosen that way",
+        0.0,
+        PI / 2,
+    ),
+    "avoidance.aft_sigma_ref_offset": (
+        "rad",
+        "smallest offset of σ* from the horizon for an object first seen aft of the beam",
         0.0,
         PI / 2,
     ),

@@ -281,7 +281,10 @@ class VpcAvoider:
         thrust = float(result.command[0])
         altitude = -float(state.position_ned[2])
         floor, ceiling = self._altitude_band()
-        if not floor <= altitude <= ceiling:
+        # Where the aircraft will be in altitude_guard_lead_s at its present vertical speed:
+        # the guard takes over early enough to stop at the edge rather than overshoot it.
+        ahead = altitude - state.v_down * a.altitude_guard_lead_s
+        if not (floor <= altitude <= ceiling and floor <= ahead <= ceiling):
             edge = min(max(altitude, floor), ceiling)
             guard = self._cruise_output(state, [], FlightCondition(state.yaw, -edge, 0.0))
             thrust, v_down_next = guard.thrust_n, guard.v_down_ref

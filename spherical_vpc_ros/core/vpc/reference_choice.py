@@ -14,7 +14,8 @@ Pure functions of the avoidance settings, the detections collected before engagi
   ``pass_behind_bearing`` is passed behind;
 * magnitudes that never turn the aircraft towards the object: |γ*| ≥ |γ₀| +
   ``turn_away_margin`` (≤ ``max_gamma_ref``), |σ* − π/2| ≥ |σ₀ − π/2| −
-  ``sigma_toward_allowance`` (≤ ``max_sigma_ref_offset``).
+  ``sigma_toward_allowance`` (≤ ``max_sigma_ref_offset``), and at least
+  ``aft_sigma_ref_offset`` for an object first seen aft of the beam.
 """
 
 from __future__ import annotations
@@ -108,7 +109,12 @@ def sigma_ref_offset(settings: AvoidanceSettings, feature: FeatureMeasurement) -
     horizon: bringing it more than ``sigma_toward_allowance`` towards the horizon would
     climb or descend towards it."""
     wanted = abs(math.pi / 2 - feature.sigma) - settings.sigma_toward_allowance
-    return max(abs(math.pi / 2 - settings.sigma_ref), min(wanted, settings.max_sigma_ref_offset))
+    least = abs(math.pi / 2 - settings.sigma_ref)
+    if abs(float(wrap_to_pi(feature.gamma))) > math.pi / 2:
+        # Aft of the beam (overtaking): the object cannot be out-turned; the vertical escape
+        # (v_z up to twice the forward speed) gets a larger share.
+        least = max(least, settings.aft_sigma_ref_offset)
+    return max(least, min(wanted, settings.max_sigma_ref_offset))
 
 
 def aft_drift(window: Sequence[WindowSample]) -> float | None:

@@ -199,6 +199,8 @@ class AvoidanceSettings:
     # paper's σ* brings a nearby object a little towards the horizon), up to the maximum.
     sigma_toward_allowance: float = math.radians(15.0)
     max_sigma_ref_offset: float = math.radians(60.0)
+    # An object first seen aft of the beam cannot be out-turned: at least this |σ* − π/2|.
+    aft_sigma_ref_offset: float = math.radians(30.0)
     # While avoiding, a line of sight turning slower than constant_bearing_rate (rad/s) over
     # constant_bearing_window_s, measured from constant_bearing_settle_s after engaging, is
     # a collision course: γ* changes side (once). J_OPT ≤ ε stops only with it turning.
@@ -222,6 +224,7 @@ class AvoidanceSettings:
     min_altitude_m: float = 0.3
     max_altitude_m: float = 50.0
     max_altitude_excursion_m: float = 3.0  # nor further than this from the held altitude
+    altitude_guard_lead_s: float = 1.0  # the guard acts on the altitude this far ahead too
     max_feature_lead_s: float = 0.5  # features stamped further ahead of the state: rejected
     # Cruise / resume: hold the pre-detection heading, altitude and forward speed.
     heading_gain: float = 1.0  # yaw-rate command per rad of heading error, 1/s
@@ -260,6 +263,12 @@ class AvoidanceSettings:
             "> 0 m",
             self.max_altitude_excursion_m,
         )
+        _require(
+            self.altitude_guard_lead_s >= 0,
+            "avoidance.altitude_guard_lead_s",
+            "≥ 0 s",
+            self.altitude_guard_lead_s,
+        )
         _require(self.max_hold_s >= 0, "avoidance.max_hold_s", "≥ 0 s", self.max_hold_s)
         _require(
             self.max_feature_losses >= 0,
@@ -284,6 +293,14 @@ class AvoidanceSettings:
             "avoidance.max_sigma_ref_offset",
             "[|σ* − π/2|, π/2) rad",
             self.max_sigma_ref_offset,
+        )
+        _require(
+            abs(math.pi / 2 - self.sigma_ref)
+            <= self.aft_sigma_ref_offset
+            <= self.max_sigma_ref_offset,
+            "avoidance.aft_sigma_ref_offset",
+            "[|σ* − π/2|, max_sigma_ref_offset] rad",
+            self.aft_sigma_ref_offset,
         )
         for name in ("constant_bearing_rate", "constant_bearing_settle_s"):
             _require(getattr(self, name) >= 0, f"avoidance.{name}", "≥ 0", getattr(self, name))
