@@ -154,6 +154,42 @@ MUTATIONS = [
         "or False",
         ("test/test_robustness_core.py",),
     ),
+    # The avoidance envelope (issue 9): each rule undone in turn.
+    Mutation(
+        "side_switch_keeps_side",
+        f"{PKG}/core/vpc/avoider.py",
+        "self.reference[4] = -self.reference[4]",
+        "self.reference[4] = self.reference[4]",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "turn_towards_allowed",
+        f"{PKG}/core/vpc/reference_choice.py",
+        "wanted = abs(float(wrap_to_pi(feature.gamma))) + settings.turn_away_margin",
+        "wanted = abs(float(wrap_to_pi(feature.gamma))) - settings.turn_away_margin",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "side_by_noise",
+        f"{PKG}/core/vpc/reference_choice.py",
+        "significant = abs(rate) >= 3.0 * math.sqrt(",
+        "significant = abs(rate) >= 0.0 * math.sqrt(",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "passed_object_forgotten",
+        f"{PKG}/core/vpc/avoider.py",
+        "self._passed_memory = drift is not None and drift >= 0.0",
+        "self._passed_memory = drift is not None and drift > 0.0",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "unavoidable_never",
+        f"{PKG}/sim/encounters.py",
+        '"unavoidable": bool(to_sphere < needed),',
+        '"unavoidable": False,',
+        ("test/test_encounters.py", "test/test_montecarlo.py"),
+    ),
 ]
 
 

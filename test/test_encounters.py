@@ -122,3 +122,14 @@ def test_an_object_detected_at_the_sphere_closing_fast_is_unavoidable():
     assert time_to_sphere(close) == pytest.approx(0.125)
     a = close.vpc.avoidance.engage_window_s + close.sensor.delay_s
     assert escape_time(close, 0.0) == pytest.approx(a + 0.5 / math.hypot(0.2, 0.4))
+
+
+def test_encounters_detected_too_late_are_drawn_as_unavoidable():
+    late = dataclasses.replace(MODEL, time_to_collision_s=(0.3, 0.5))
+    for name in ("head_on", "crossing_left", "static"):
+        for seed in range(5):
+            _, params = draw_encounter(late, name, seed)
+            assert params["time_to_sphere_s"] < params["escape_time_s"]
+            assert params["unavoidable"] is True
+    _, params = draw_encounter(MODEL, "head_on", 0)
+    assert params["unavoidable"] is False
