@@ -136,3 +136,18 @@ def test_replaying_the_bag_through_the_core_reproduces_the_commands(demo_run, tm
     path.write_text(yaml.safe_dump(changed))
     other = replay(out / "bag", settings_from_files([files[0], path]))
     assert other["match_fraction"] < same["match_fraction"] - 0.2
+
+
+def test_a_rerun_never_deletes_or_overwrites_a_previous_bag(tmp_path):
+    from spherical_vpc_ros.nodes.launcher import new_bag_dir
+
+    first = new_bag_dir(tmp_path)
+    assert first == tmp_path / "bag"
+    first.mkdir()
+    (first / "metadata.yaml").write_text("kept")
+    second = new_bag_dir(tmp_path)
+    assert second != first and second.name.startswith("bag-") and not second.exists()
+    second.mkdir()
+    third = new_bag_dir(tmp_path)
+    assert third not in (first, second)
+    assert (first / "metadata.yaml").read_text() == "kept"

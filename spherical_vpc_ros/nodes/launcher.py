@@ -101,6 +101,20 @@ def wait_for_done(timeout_s: float, graph: Graph) -> bool:
     return done["value"]
 
 
+def new_bag_dir(out: Path) -> Path:
+    """``out/bag``, or a timestamped sibling if a bag is already there: a re-run never
+    deletes or overwrites a recording."""
+    candidate = out / "bag"
+    if not candidate.exists():
+        return candidate
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for n in range(1000):
+        candidate = out / (f"bag-{stamp}" if n == 0 else f"bag-{stamp}-{n}")
+        if not candidate.exists():
+            return candidate
+    raise FileExistsError(f"no free bag directory name under {out}")
+
+
 def run(args: argparse.Namespace) -> int:
     scenario_path = Path(args.scenario)
     if scenario_path.suffix not in (".yaml", ".yml"):
@@ -109,11 +123,7 @@ def run(args: argparse.Namespace) -> int:
         scenario_path = default_scenario_dir() / f"{args.scenario}.yaml"
     scenario = load_scenario(scenario_path)
     out: Path = args.out
-    bag_dir = None if args.no_record else out / "bag"
-    if bag_dir is not None and bag_dir.exists():
-        import shutil
-
-        shutil.rmtree(bag_dir)  # a re-run replaces its own previous bag
+    bag_dir = None if args.no_record else new_bag_dir(out)
     nodes = graph_nodes(
         scenario, scenario_path, out, bag_dir=bag_dir, real_time_factor=args.real_time_factor
     )
