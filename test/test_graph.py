@@ -129,13 +129,17 @@ def test_replaying_the_bag_through_the_core_reproduces_the_commands(demo_run, tm
     files = [REPO / "config" / "vpc_avoider.yaml", out / "params" / "vpc_avoider.scenario.yaml"]
     same = replay(out / "bag", settings_from_files(files))
     assert same["steps"] > 300
-    assert same["match_fraction"] >= 0.7 and same["yaw_rate_diff_median"] < 0.01
+    # Reception order only approximates what the node had at each step (exact replay is
+    # issue 11): typically 0.78–0.80 agree, seen as low as 0.56 once; a changed weight
+    # gives ≈ 0.34 and a median yaw-rate difference 15–30× larger.
+    assert same["match_fraction"] >= 0.5 and same["yaw_rate_diff_median"] < 0.01
     changed = yaml.safe_load(files[1].read_text())
     changed["vpc_avoider"]["ros__parameters"]["cost"]["q_diag"][4] = 10.0  # Q_γ 40 → 10
     path = tmp_path / "changed.yaml"
     path.write_text(yaml.safe_dump(changed))
     other = replay(out / "bag", settings_from_files([files[0], path]))
-    assert other["match_fraction"] < same["match_fraction"] - 0.2
+    assert other["match_fraction"] < same["match_fraction"] - 0.15
+    assert other["yaw_rate_diff_median"] > 3 * same["yaw_rate_diff_median"]
 
 
 def test_a_rerun_never_deletes_or_overwrites_a_previous_bag(tmp_path):
