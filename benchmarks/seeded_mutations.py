@@ -172,8 +172,8 @@ MUTATIONS = [
     Mutation(
         "side_by_noise",
         f"{PKG}/core/vpc/reference_choice.py",
-        "significant = abs(rate) >= 3.0 * math.sqrt(",
-        "significant = abs(rate) >= 0.0 * math.sqrt(",
+        "return slope, abs(slope) >= 3.0 * math.sqrt(",
+        "return slope, abs(slope) >= 0.0 * math.sqrt(",
         ("test/test_avoider.py",),
     ),
     Mutation(

@@ -138,14 +138,19 @@ def _triple(vector: np.ndarray) -> tuple[float, float, float]:
     return x, y, z
 
 
-def cpa_no_avoid(scenario: Scenario) -> tuple[float, float]:
-    """(closest distance (m), its time (s)) if both flew straight on, within the run."""
+def _straight_relative_motion(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """(object − aircraft position at t = 0, relative velocity) if both flew straight on."""
     heading = scenario.aircraft.yaw
     v_a = scenario.aircraft.forward_speed_mps * np.array(
         [math.cos(heading), math.sin(heading), 0.0]
     )
     r0 = np.array(scenario.object.position_ned) - np.array(scenario.aircraft.position_ned)
-    v_rel = np.array(scenario.object.velocity_ned) - v_a
+    return r0, np.array(scenario.object.velocity_ned) - v_a
+
+
+def cpa_no_avoid(scenario: Scenario) -> tuple[float, float]:
+    """(closest distance (m), its time (s)) if both flew straight on, within the run."""
+    r0, v_rel = _straight_relative_motion(scenario)
     speed2 = float(v_rel @ v_rel)
     t = 0.0 if speed2 == 0.0 else float(np.clip(-(r0 @ v_rel) / speed2, 0.0, scenario.duration_s))
     return float(np.linalg.norm(r0 + v_rel * t)), t
@@ -154,14 +159,8 @@ def cpa_no_avoid(scenario: Scenario) -> tuple[float, float]:
 def time_to_sphere(scenario: Scenario) -> float:
     """Seconds from the first possible detection until the object, both flying straight
     on, comes inside the safety sphere (0 if already inside; inf if it never does)."""
-    heading = scenario.aircraft.yaw
-    v_a = scenario.aircraft.forward_speed_mps * np.array(
-        [math.cos(heading), math.sin(heading), 0.0]
-    )
-    v_rel = np.array(scenario.object.velocity_ned) - v_a
-    t0 = max(0.0, scenario.sensor.detect_after_s)
-    r0 = np.array(scenario.object.position_ned) - np.array(scenario.aircraft.position_ned)
-    r0 = r0 + v_rel * t0
+    r0, v_rel = _straight_relative_motion(scenario)
+    r0 = r0 + v_rel * max(0.0, scenario.sensor.detect_after_s)
     radius = scenario.object.safety_radius_m
     # |r0 + v t| = R: a t² + b t + c = 0
     a, b, c = float(v_rel @ v_rel), 2.0 * float(r0 @ v_rel), float(r0 @ r0) - radius**2

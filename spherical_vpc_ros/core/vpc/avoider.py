@@ -312,18 +312,16 @@ class VpcAvoider:
         moves to the other side, which reverses the aircraft's velocity across the line of
         sight. Later windows are not judged: far from a static object the line of sight
         turns slowly too, and bearings alone cannot tell the two apart."""
-        if self.mode is not Mode.AVOID or self.reference is None:
+        if self.mode is not Mode.AVOID or self.reference is None or self._side_judged:
             return
         self._bearing_watch.add(feature.time_s, state.yaw + feature.gamma, feature.sigma)
-        if self._side_judged or self._bearing_watch.line_of_sight_rate() is None:
+        verdict = self._bearing_watch.collision_course()
+        if verdict is None:
             return
         self._side_judged = True
-        if self.settings.avoidance.switch_side_on_constant_bearing and (
-            self._bearing_watch.collision_course()
-        ):
+        if verdict and self.settings.avoidance.switch_side_on_constant_bearing:
             self.reference[4] = -self.reference[4]
             self.counters.side_switches += 1
-            self._bearing_watch.restart(state.time_s)
             events.append("side_switched")
 
     def _altitude_band(self) -> tuple[float, float]:

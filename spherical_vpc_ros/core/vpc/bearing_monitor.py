@@ -57,7 +57,8 @@ class BearingMonitor:
         azimuth_rate = float(np.polyfit(t, np.unwrap(azimuth), 1)[0])
         return abs(math.sin(float(np.mean(sigma))) * azimuth_rate)
 
-    def collision_course(self) -> bool:
-        """True when a full window shows the line of sight turning slower than the threshold."""
+    def collision_course(self) -> bool | None:
+        """Does a full window show the line of sight turning slower than the threshold?
+        None before a window is full."""
         rate = self.line_of_sight_rate()
-        return rate is not None and rate < self.rate_threshold
+        return None if rate is None else rate < self.rate_threshold

@@ -24,6 +24,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from spherical_vpc_ros.core.angles import wrap_to_pi
 from spherical_vpc_ros.core.state import FeatureMeasurement
@@ -31,6 +32,15 @@ from spherical_vpc_ros.core.vpc.settings import AvoidanceSettings
 
 #: One detection of the engage window: (t, world azimuth ψ + γ, σ, γ), rad and s.
 WindowSample = tuple[float, float, float, float]
+
+
+def significant_slope(times: ArrayLike, values: ArrayLike) -> tuple[float, bool]:
+    """Least-squares slope of ``values`` over ``times`` (≥ 4 points) and whether it stands
+    3 standard errors out of the fit's noise (otherwise its sign is the noise's)."""
+    t = np.asarray(times, dtype=float)
+    fit, covariance = np.polyfit(t - t[0], np.asarray(values, dtype=float), 1, cov=True)
+    slope = float(fit[0])
+    return slope, abs(slope) >= 3.0 * math.sqrt(max(float(covariance[0, 0]), 0.0))
 
 
 def choose_references(
@@ -76,13 +86,9 @@ def lateral_side(
     by_position = position_side(settings, gamma_mean)
     if settings.side_selection == "position" or len(window) < 4:
         return by_position
-    times = np.array([w[0] for w in window])
-    azimuth = np.unwrap([w[1] for w in window])
-    fit, covariance = np.polyfit(times - times[0], azimuth, 1, cov=True)
-    rate = float(fit[0])  # NED: > 0 turns right
-    # A rate is only a rate when it stands out of the fit's noise (3 standard errors):
-    # otherwise its sign is the measurement noise's.
-    significant = abs(rate) >= 3.0 * math.sqrt(max(float(covariance[0, 0]), 0.0))
+    rate, significant = significant_slope(
+        [w[0] for w in window], np.unwrap([w[1] for w in window])
+    )  # NED: > 0 turns right
     if abs(rate) >= settings.los_rate_threshold and significant:
         return 1.0 if rate > 0 else -1.0
     # Constant bearing: a collision course. Then the object's ground velocity across the
@@ -129,7 +135,5 @@ def aft_drift(window: Sequence[WindowSample]) -> float | None:
     magnitude = np.abs(np.array([float(wrap_to_pi(w[3])) for w in window]))
     if not np.all(magnitude > math.pi / 2):
         return None
-    times = np.array([w[0] for w in window])
-    fit, covariance = np.polyfit(times - times[0], magnitude, 1, cov=True)
-    slope = float(fit[0])
-    return slope if abs(slope) > 3.0 * math.sqrt(max(float(covariance[0, 0]), 0.0)) else 0.0
+    slope, significant = significant_slope([w[0] for w in window], magnitude)
+    return slope if significant else 0.0

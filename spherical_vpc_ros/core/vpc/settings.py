@@ -203,7 +203,7 @@ class AvoidanceSettings:
     aft_sigma_ref_offset: float = math.radians(30.0)
     # While avoiding, a line of sight turning slower than constant_bearing_rate (rad/s) over
     # constant_bearing_window_s, measured from constant_bearing_settle_s after engaging, is
-    # a collision course: γ* changes side (once). J_OPT ≤ ε stops only with it turning.
+    # a collision course: γ* changes side (once). J_OPT ≤ ε stops only after that verdict.
     constant_bearing_rate: float = 0.03
     constant_bearing_window_s: float = 2.0
     constant_bearing_settle_s: float = 2.0
@@ -214,10 +214,10 @@ class AvoidanceSettings:
     on_feature_lost: LostBehaviour = "hold"
     max_hold_s: float = 5.0  # HOLD (feature lost) never lasts longer: stop and resume
     max_feature_losses: int = 3  # the next loss in one engagement stops (no chatter)
-    rearm_delay_s: float = 5.0
+    rearm_delay_s: float = 5.0  # after RESUME, ignore detections this long
     # After an engagement, an object aft of the beam drifting further aft (being left behind)
     # does not engage again; one closing, or seen forward of the beam, still does.
-    ignore_passed_objects: bool = True  # after RESUME, ignore detections this long
+    ignore_passed_objects: bool = True
     max_avoid_time_s: float = 30.0  # AVOID/HOLD never lasts longer: stop and resume
     # Altitude envelope (m above the NED origin, −z) the avoider never leaves: outside it the
     # VPC's thrust is replaced by the altitude hold towards the nearest edge.
