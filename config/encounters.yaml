@@ -11,7 +11,17 @@ time_to_collision_s: [10.0, 20.0]
 miss_fraction: [0.0, 0.8]       # closest approach without avoidance / safety radius
 heading_deg: [-180.0, 180.0]    # the aircraft's initial heading
 sensor:
-  mode: [virtual]               # drawn from this list
+  # Drawn from this list: 'virtual' (the paper's virtual point, whole sphere), 'camera' (one
+  # forward perspective camera) or a rig named below.
+  mode: [virtual]
+  rigs:                         # the keys of a scenario's sensor.cameras
+    forward_camera:             # one 90° perspective camera looking ahead
+      - {name: front, width: 640, height: 480, horizontal_fov_deg: 90.0, pixel_noise_px: 0.7}
+    fisheye_rig:                # two 200° equidistant fisheyes (1280×1024), ahead and astern
+      - {name: front, lens: equidistant, width: 1280, height: 1024, horizontal_fov_deg: 200.0,
+         mount_azimuth_deg: 0.0, pixel_noise_px: 0.7}
+      - {name: rear, lens: equidistant, width: 1280, height: 1024, horizontal_fov_deg: 200.0,
+         mount_azimuth_deg: 180.0, pixel_noise_px: 0.7}
   feature_noise_deg: 0.1
   delay_s: [0.0, 0.1]
   miss_probability: [0.0, 0.2]

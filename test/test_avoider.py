@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from spherical_vpc_ros.core.errors import ConfigError
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
 from spherical_vpc_ros.core.vpc.avoider import Mode, VpcAvoider
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
@@ -427,3 +428,62 @@ def test_the_altitude_guard_acts_before_a_descent_reaches_the_floor(lead_s, guar
     assert (avoider.counters.altitude_guarded == 1) is guarded
     if guarded:  # braking the descent at the present altitude
         assert out.thrust_n > settings.model.hover_thrust_n and out.v_down_ref == 0.0
+
+
+FORWARD_VIEW_DEG = (70.0, 110.0, -37.0, 37.0)  # a 90° forward camera's box, 8° margin
+
+
+def _forward_view_avoider(**avoidance) -> VpcAvoider:
+    settings = VpcSettings().with_overrides(
+        avoidance={"coverage_deg": list(FORWARD_VIEW_DEG), **avoidance}
+    )
+    return VpcAvoider(settings)
+
+
+def test_with_a_forward_view_s_star_and_the_prediction_stay_in_view():
+    def fly(avoider: VpcAvoider) -> tuple[object, float]:
+        t, out = _engage(avoider, 80.0, 30.0)
+        worst = 0.0
+        for _ in range(25):
+            out = avoider.step(_state(t), _feature(t, 80.0, 30.0))
+            assert out.solve is not None and out.solve.ok
+            worst = max(worst, float(np.max(np.abs(out.solve.states[1:, 4]))))
+            t += 0.04
+        return out, math.degrees(worst)
+
+    free, free_worst = fly(VpcAvoider(VpcSettings()))
+    assert math.degrees(free.reference[4]) == pytest.approx(110.0)  # the paper's γ*
+    assert free_worst > 40.0  # the plan turns the object out of a forward camera's view
+    viewed, viewed_worst = fly(_forward_view_avoider())
+    assert math.degrees(viewed.reference[4]) == pytest.approx(37.0)  # the box's edge
+    assert math.degrees(viewed.reference[3]) == pytest.approx(80.0)
+    assert viewed_worst <= 37.0 + 1e-6  # (24a) on the view: the prediction stays inside
+
+
+def test_a_feature_drifting_out_of_view_is_let_pass_not_chased():
+    avoider = _forward_view_avoider()
+    t, out = _engage(avoider, 75.0, 20.0)
+    assert math.degrees(out.reference[4]) == pytest.approx(37.0)
+    for gamma in np.linspace(30.0, 44.0, 15):  # the object passes: γ grows by itself
+        out = avoider.step(_state(t), _feature(t, 75.0, float(gamma)))
+        t += 0.04
+    assert math.degrees(out.reference[4]) == pytest.approx(44.0)  # s* follows it out
+    # Lost there, at the edge of the view: keep flying on, do not hover next to it.
+    lost = [avoider.step(_state(t + 0.04 * k), None) for k in range(1, 20)]
+    hold = [o for o in lost if o.mode is Mode.HOLD]
+    assert any("lost_at_view_edge" in o.events for o in lost)
+    assert hold and all(o.forward_speed_ref == pytest.approx(0.2) for o in hold)
+
+
+def test_a_feature_lost_inside_the_view_still_holds_as_in_the_paper():
+    avoider = _forward_view_avoider()
+    t, _ = _engage(avoider, 80.0, 5.0)
+    lost = [avoider.step(_state(t + 0.04 * k), None) for k in range(1, 20)]
+    hold = [o for o in lost if o.mode is Mode.HOLD]
+    assert hold and all(o.forward_speed_ref == 0.0 for o in hold)
+    assert not any("lost_at_view_edge" in o.events for o in lost)
+
+
+def test_coverage_settings_are_validated():
+    with pytest.raises(ConfigError):
+        VpcSettings().with_overrides(avoidance={"coverage_deg": [70.0, 110.0, -37.0]})

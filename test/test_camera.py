@@ -131,3 +131,50 @@ def test_level_features_round_trip_with_attitude(camera):
     back = level_features_to_pixel(camera, features, roll, pitch)
     assert back.valid.all()
     assert np.abs(back.pixels - pixels).max() < 1e-6
+
+
+def test_fisheye_back_projection_agrees_with_opencv_inside_the_hemisphere():
+    """cv2.fisheye is an independent oracle wherever it applies (θ < 90°)."""
+    pixels = _grid(FISHEYE, margin=20, n=7)
+    ours = FISHEYE.pixel_to_bearing_camera(pixels)
+    normalized = cv2.fisheye.undistortPoints(
+        pixels.reshape(-1, 1, 2), FISHEYE.K, FISHEYE.distortion
+    ).reshape(-1, 2)
+    ref = np.column_stack([normalized, np.ones(len(normalized))])
+    ref /= np.linalg.norm(ref, axis=1, keepdims=True)
+    assert np.abs(ours - ref).max() < 1e-9
+
+
+def test_a_200_degree_fisheye_sees_behind_its_image_plane():
+    """Equidistant r = f·θ written out: a ray 100° off the axis lands f·100° from the centre,
+    at the image edge, and comes back as the same ray."""
+    camera = CameraModel.fisheye(1280, 720, math.radians(200.0))
+    f = camera.K[0, 0]
+    theta = math.radians(99.0)
+    ray = np.array([[math.sin(theta), 0.0, math.cos(theta)]])  # z < 0: behind the plane
+    projection = camera.project_camera(ray)
+    assert projection.valid[0]
+    assert projection.pixels[0, 0] == pytest.approx(640.0 + f * theta, abs=1e-9)
+    assert projection.pixels[0, 1] == pytest.approx(360.0, abs=1e-9)
+    back = camera.pixel_to_bearing_camera(projection.pixels)
+    assert np.abs(back - ray).max() < 1e-9
+    # Beyond the image edge (here 100° horizontally): not visible.
+    beyond = np.array([[math.sin(math.radians(101)), 0.0, math.cos(math.radians(101))]])
+    assert not camera.project_camera(beyond).valid[0]
+    # Straight behind (180° off the axis) is outside any lens modelled here.
+    assert not camera.project_camera([[0.0, 0.0, -1.0]]).valid[0]
+
+
+def test_fisheye_distortion_round_trip_far_off_axis():
+    camera = CameraModel.fisheye(
+        1000, 1000, math.radians(190.0), distortion=(-0.02, 0.002, -0.0002, 0.0)
+    )
+    radius, angle = np.meshgrid(np.linspace(0.0, 495.0, 12), np.linspace(0, 2 * np.pi, 13))
+    pixels = 500.0 + np.column_stack(
+        [(radius * np.cos(angle)).ravel(), (radius * np.sin(angle)).ravel()]
+    )
+    rays = camera.pixel_to_bearing_camera(pixels)
+    assert (rays[:, 2] < 0).any()  # some pixels look behind the image plane
+    back = camera.project_camera(rays)
+    assert back.valid.all()
+    assert np.abs(back.pixels - pixels).max() < 1e-6

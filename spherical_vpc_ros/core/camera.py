@@ -3,7 +3,11 @@
 The camera optical frame follows ROS: z along the optical axis, x to the image right, y to
 the image bottom. ``R_body_cam`` maps optical-frame vectors into the body FRD frame.
 Distortion models are those of ``sensor_msgs/CameraInfo``: ``plumb_bob`` and
-``rational_polynomial`` (OpenCV's standard model) and ``equidistant`` (OpenCV fisheye).
+``rational_polynomial`` (OpenCV's standard model) and ``equidistant`` (OpenCV's fisheye
+model, θ_d = θ(1 + k₁θ² + k₂θ⁴ + k₃θ⁶ + k₄θ⁸) with θ the angle from the optical axis). The
+equidistant model is written out here rather than called from ``cv2.fisheye``, which
+normalises by z and so stops at 90° from the axis; written out it covers fisheye lenses of
+180° and more (θ up to where θ_d stops increasing).
 """
 
 from __future__ import annotations
@@ -25,6 +29,39 @@ _COEFF_COUNTS: dict[str, tuple[int, ...]] = {
     "equidistant": (0, 4),
 }
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
+#: Largest angle from the optical axis an equidistant lens is modelled to (rad).
+MAX_FISHEYE_THETA = np.radians(135.0)
+
+
+def _fisheye_distort(theta: FloatArray, k: FloatArray) -> FloatArray:
+    """θ_d(θ) of the equidistant model."""
+    t2 = theta * theta
+    return theta * (1.0 + t2 * (k[0] + t2 * (k[1] + t2 * (k[2] + t2 * k[3]))))
+
+
+def _fisheye_slope(theta: FloatArray, k: FloatArray) -> FloatArray:
+    """dθ_d/dθ."""
+    t2 = theta * theta
+    return 1.0 + t2 * (3 * k[0] + t2 * (5 * k[1] + t2 * (7 * k[2] + t2 * 9 * k[3])))
+
+
+def fisheye_theta_limit(k: FloatArray) -> float:
+    """The largest θ (≤ :data:`MAX_FISHEYE_THETA`) up to which θ_d(θ) keeps increasing."""
+    grid = np.linspace(0.0, MAX_FISHEYE_THETA, 2701)
+    falling = np.nonzero(_fisheye_slope(grid, k) <= 0.0)[0]
+    return float(grid[falling[0] - 1]) if falling.size else float(MAX_FISHEYE_THETA)
+
+
+def _fisheye_undistort(theta_d: FloatArray, k: FloatArray, theta_max: float) -> FloatArray:
+    """θ with θ_d(θ) = ``theta_d`` (Newton from θ = θ_d; NaN beyond ``theta_max``)."""
+    theta = np.minimum(theta_d.copy(), theta_max)
+    for _ in range(30):
+        step = (_fisheye_distort(theta, k) - theta_d) / _fisheye_slope(theta, k)
+        theta = np.clip(theta - step, 0.0, theta_max)
+        if np.all(np.abs(step) < 1e-14):
+            break
+    residual = np.abs(_fisheye_distort(theta, k) - theta_d)
+    return np.where(residual <= 1e-9 * np.maximum(1.0, theta_d), theta, np.nan)
 
 
 def mount_rotation(azimuth: float, elevation: float = 0.0, roll: float = 0.0) -> Rotation3:
@@ -162,6 +199,23 @@ class CameraModel:
         mount = mount_rotation(0.0) if R_body_cam is None else R_body_cam
         return cls(width, height, K, np.zeros(5), "plumb_bob", mount)
 
+    @classmethod
+    def fisheye(
+        cls,
+        width: int,
+        height: int,
+        horizontal_fov: float,
+        *,
+        R_body_cam: Rotation3 | None = None,
+        distortion: ArrayLike = (0.0, 0.0, 0.0, 0.0),
+    ) -> CameraModel:
+        """An equidistant lens whose image width spans ``horizontal_fov`` (rad; may exceed
+        π), square pixels, principal point at the centre (r = f·θ, so f = (w/2)/(fov/2))."""
+        f = (width / 2.0) / (horizontal_fov / 2.0)
+        K = np.array([[f, 0.0, width / 2.0], [0.0, f, height / 2.0], [0.0, 0.0, 1.0]])
+        mount = mount_rotation(0.0) if R_body_cam is None else R_body_cam
+        return cls(width, height, K, np.asarray(distortion, float), "equidistant", mount)
+
     @property
     def focal_px(self) -> float:
         """Mean focal length (px)."""
@@ -181,16 +235,42 @@ class CameraModel:
         """Unit bearings (n, 3) in the optical frame for pixels (n, 2), undistorting exactly."""
         p = self._checked_pixels(pixels).reshape(-1, 1, 2)
         if self.model == "equidistant":
-            normalized = cv2.fisheye.undistortPoints(
-                p, self.K, self.distortion, None, None, criteria=_UNDISTORT_CRITERIA
-            )
-        else:
-            normalized = cv2.undistortPoints(
-                p, self.K, self.distortion, R=None, P=None, criteria=_UNDISTORT_CRITERIA
-            )
+            return self._fisheye_rays(p.reshape(-1, 2))
+        normalized = cv2.undistortPoints(
+            p, self.K, self.distortion, R=None, P=None, criteria=_UNDISTORT_CRITERIA
+        )
         xy = normalized.reshape(-1, 2)
         rays = np.column_stack([xy, np.ones(len(xy))])
         return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+
+    def _fisheye_rays(self, pixels: FloatArray) -> Bearing:
+        """Equidistant back-projection: distorted radius θ_d → θ, then the direction."""
+        K = self.K
+        y = (pixels[:, 1] - K[1, 2]) / K[1, 1]
+        x = (pixels[:, 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
+        theta_d = np.hypot(x, y)
+        theta = _fisheye_undistort(theta_d, self.distortion, fisheye_theta_limit(self.distortion))
+        if not np.all(np.isfinite(theta)):
+            raise GeometryError(f"pixel beyond the lens's modelled field of view: {pixels}")
+        scale = np.where(theta_d > 1e-12, np.sin(theta) / np.maximum(theta_d, 1e-300), 1.0)
+        return np.column_stack([x * scale, y * scale, np.cos(theta)])
+
+    def _fisheye_project(self, b: FloatArray) -> Projection:
+        """Equidistant projection of optical-frame directions (valid up to the lens limit)."""
+        norm = np.linalg.norm(b, axis=1)
+        r = np.hypot(b[:, 0], b[:, 1])
+        theta = np.arctan2(r, b[:, 2])
+        in_lens = (norm > 0) & (theta <= fisheye_theta_limit(self.distortion))
+        theta_d = _fisheye_distort(theta, self.distortion)
+        scale = np.where(r > 1e-12 * norm, theta_d / np.maximum(r, 1e-300), 1.0 / norm)
+        x, y = b[:, 0] * scale, b[:, 1] * scale
+        K = self.K
+        pixels = np.column_stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]])
+        pixels[~in_lens] = np.nan
+        valid = in_lens.copy()
+        valid[in_lens] &= (pixels[in_lens, 0] >= 0) & (pixels[in_lens, 0] <= self.width)
+        valid[in_lens] &= (pixels[in_lens, 1] >= 0) & (pixels[in_lens, 1] <= self.height)
+        return Projection(pixels=pixels, valid=valid)
 
     def pixel_to_bearing_body(self, pixels: ArrayLike) -> Bearing:
         """Unit bearings (n, 3) in body FRD for pixels (n, 2)."""
@@ -201,17 +281,14 @@ class CameraModel:
         b = np.atleast_2d(np.asarray(bearings_cam, dtype=np.float64))
         if b.shape[-1] != 3 or not np.all(np.isfinite(b)):
             raise GeometryError("bearings must be finite 3-vectors")
+        if self.model == "equidistant":
+            return self._fisheye_project(b)
         in_front = b[:, 2] > 1e-9
         pixels = np.full((len(b), 2), np.nan)
         if np.any(in_front):
             pts = b[in_front] / b[in_front, 2:3]
             zero = np.zeros(3)
-            if self.model == "equidistant":
-                projected, _ = cv2.fisheye.projectPoints(
-                    pts.reshape(-1, 1, 3), zero, zero, self.K, self.distortion
-                )
-            else:
-                projected, _ = cv2.projectPoints(pts, zero, zero, self.K, self.distortion)
+            projected, _ = cv2.projectPoints(pts, zero, zero, self.K, self.distortion)
             pixels[in_front] = projected.reshape(-1, 2)
         valid = in_front.copy()
         valid[in_front] &= (pixels[in_front, 0] >= 0) & (pixels[in_front, 0] <= self.width)

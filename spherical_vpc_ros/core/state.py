@@ -52,6 +52,7 @@ class FeatureMeasurement:
     time_s: float
     sigma: float
     gamma: float
+    camera: str = ""  # the rig camera that saw it ("" if not from a camera, or unknown)
 
     def is_valid(self) -> bool:
         """Finite and away from the poles (where γ is undefined)."""

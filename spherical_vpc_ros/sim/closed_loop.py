@@ -25,6 +25,7 @@ from spherical_vpc_ros.core.vpc.avoider import Mode, VpcAvoider
 from spherical_vpc_ros.core.vpc.solver import VpcSolver
 from spherical_vpc_ros.sim.plant import PlantCommand, PlantState
 from spherical_vpc_ros.sim.scenario import Scenario
+from spherical_vpc_ros.sim.sensors import avoider_settings
 from spherical_vpc_ros.sim.world import World
 
 #: Columns of the recorded time series (units in the README).
@@ -94,7 +95,7 @@ def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> Simu
     (including the once-per-process loading of compiled kernels) is ``setup_time_s``.
     """
     setup_start = time.perf_counter()
-    settings = scenario.vpc
+    settings = avoider_settings(scenario)
     Ts = settings.solver.sample_time_s
     tick = 1.0 / scenario.mocap.rate_hz
     control_every = _ratio(Ts, tick, "controller")

@@ -12,7 +12,7 @@ from the straight-line motions and stored with every encounter).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -22,10 +22,13 @@ import yaml
 from spherical_vpc_ros.core.errors import ConfigError
 from spherical_vpc_ros.sim.scenario import (
     AircraftInit,
+    CameraSpec,
     ObjectSpec,
     Scenario,
     SensorSpec,
+    scenario_from_dict,
 )
+from spherical_vpc_ros.sim.sensors import camera_from_spec
 
 Range = tuple[float, float]
 
@@ -67,6 +70,9 @@ class EncounterModel:
     feature_noise: float = math.radians(0.1)
     delay_s: Range = (0.0, 0.1)
     miss_probability: Range = (0.0, 0.2)
+    # Named camera rigs a sensor mode may name (besides 'virtual' and 'camera', the
+    # scenario's default single camera).
+    rigs: dict[str, tuple[CameraSpec, ...]] = field(default_factory=dict)
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> EncounterModel:
@@ -105,9 +111,14 @@ class EncounterModel:
         if not classes:
             raise ConfigError("classes: at least one encounter class is needed")
         sensor = data.get("sensor") or {}
+        extra = set(sensor) - {"mode", "feature_noise_deg", "delay_s", "miss_probability", "rigs"}
+        if extra:
+            raise ConfigError(f"sensor: unknown keys {sorted(extra)}")
+        rigs = _rigs(sensor.get("rigs") or {})
         modes = tuple(sensor.get("mode", ["virtual"]))
-        if not modes or any(m not in ("virtual", "camera") for m in modes):
-            raise ConfigError(f"sensor.mode = {modes!r}: allowed 'virtual' and/or 'camera'")
+        allowed = ("virtual", "camera", *rigs)
+        if not modes or any(m not in allowed for m in modes):
+            raise ConfigError(f"sensor.mode = {modes!r}: allowed {list(allowed)}")
         model = cls(
             classes=classes,
             aircraft_speed_mps=float(data.get("aircraft_speed_mps", 0.2)),
@@ -125,12 +136,26 @@ class EncounterModel:
             miss_probability=_range(
                 sensor.get("miss_probability", [0.0, 0.2]), "sensor.miss_probability"
             ),
+            rigs=rigs,
         )
         if not (model.miss_fraction[0] >= 0 and model.miss_fraction[1] < 1):
             raise ConfigError("miss_fraction must lie in [0, 1): every encounter is a collision")
         if not (model.aircraft_speed_mps > 0 and model.time_to_collision_s[0] > 0):
             raise ConfigError("aircraft_speed_mps and time_to_collision_s must be > 0")
         return model
+
+
+def _rigs(data: Any) -> dict[str, tuple[CameraSpec, ...]]:
+    """sensor.rigs: name → list of cameras (the keys of a scenario's sensor.cameras)."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"sensor.rigs must map rig names to camera lists, got {data!r}")
+    rigs = {}
+    for name, cameras in data.items():
+        if name in ("virtual", "camera") or not isinstance(cameras, list) or not cameras:
+            raise ConfigError(f"sensor.rigs.{name}: a non-empty list of cameras under a new name")
+        sensor = scenario_from_dict({"sensor": {"mode": "camera", "cameras": cameras}}).sensor
+        rigs[str(name)] = sensor.cameras
+    return rigs
 
 
 def _triple(vector: np.ndarray) -> tuple[float, float, float]:
@@ -170,6 +195,28 @@ def time_to_sphere(scenario: Scenario) -> float:
     if a == 0.0 or disc < 0.0 or b >= 0.0:
         return math.inf
     return (-b - math.sqrt(disc)) / (2 * a)
+
+
+def first_in_view(scenario: Scenario, until_s: float, step_s: float = 0.04) -> float:
+    """Seconds from the first possible detection until the object, both flying straight on
+    and the aircraft level, is first inside the field of view of a rig camera (0 for the
+    virtual point, which sees the whole sphere; inf if not before ``until_s``)."""
+    if scenario.sensor.mode == "virtual":
+        return 0.0
+    r0, v_rel = _straight_relative_motion(scenario)
+    r0 = r0 + v_rel * max(0.0, scenario.sensor.detect_after_s)
+    times = np.arange(0.0, min(until_s, scenario.duration_s) + step_s / 2, step_s)
+    if times.size == 0:
+        return math.inf
+    cy, sy = math.cos(scenario.aircraft.yaw), math.sin(scenario.aircraft.yaw)
+    world_to_body = np.array([[cy, sy, 0.0], [-sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    rays = (r0 + np.outer(times, v_rel)) @ world_to_body.T  # level body FRD
+    norms = np.linalg.norm(rays, axis=1)
+    rays, times = rays[norms > 0], times[norms > 0]
+    seen = np.zeros(len(times), dtype=bool)
+    for spec in scenario.sensor.rig:
+        seen |= camera_from_spec(spec).project_body(rays).valid
+    return float(times[np.argmax(seen)]) if seen.any() else math.inf
 
 
 def escape_time(scenario: Scenario, cpa_m: float) -> float:
@@ -234,7 +281,8 @@ def draw_encounter(
         ),
         sensor=replace(
             SensorSpec(),
-            mode=mode,  # type: ignore[arg-type]
+            mode="virtual" if mode == "virtual" else "camera",
+            cameras=model.rigs.get(mode, ()),
             feature_noise=model.feature_noise,
             delay_s=round(delay / 0.04) * 0.04,  # whole camera periods (25 Hz)
             miss_probability=p_miss,
@@ -242,6 +290,7 @@ def draw_encounter(
     )
     cpa, cpa_time = cpa_no_avoid(scenario)
     to_sphere, needed = time_to_sphere(scenario), escape_time(scenario, cpa)
+    seen = first_in_view(scenario, to_sphere)
     params = {
         "class": class_name,
         "seed": seed,
@@ -258,10 +307,14 @@ def draw_encounter(
         "miss_probability": p_miss,
         "cpa_no_avoid_m": cpa,
         "cpa_no_avoid_time_s": cpa_time,
-        # Physics leaves no escape: the object reaches the sphere before even the lower
-        # bound on the escape time (see escape_time); reported apart, never a success.
+        # Physics leaves no escape: from when the sensor can first see it, the object
+        # reaches the sphere before even the lower bound on the escape time (see
+        # escape_time) — or the rig never sees it before that. Reported apart, never a
+        # success.
         "time_to_sphere_s": to_sphere,
         "escape_time_s": needed,
-        "unavoidable": bool(to_sphere < needed),
+        "first_in_view_s": seen,
+        "outside_coverage": bool(math.isinf(seen)),
+        "unavoidable": bool(to_sphere - seen < needed),
     }
     return scenario, params

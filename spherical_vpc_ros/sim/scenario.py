@@ -17,6 +17,7 @@ from spherical_vpc_ros.core.errors import ConfigError
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
 
 SensorMode = Literal["virtual", "camera"]
+Lens = Literal["pinhole", "equidistant"]
 
 
 @dataclass(frozen=True)
@@ -42,14 +43,29 @@ class ObjectSpec:
 
 @dataclass(frozen=True)
 class CameraSpec:
-    """A perspective camera approximating a section of the sphere (fig. 1a)."""
+    """One camera of the rig: a perspective camera (a section of the sphere, fig. 1a) or an
+    equidistant fisheye (its image width spanning ``horizontal_fov``, which may exceed 180°).
+    The default looks ahead; the paper's camera looked at azimuth 135°."""
 
+    name: str = "camera"
+    lens: Lens = "pinhole"
     width: int = 640
     height: int = 480
     horizontal_fov: float = math.radians(90.0)
-    mount_azimuth: float = 3 * math.pi / 4
+    distortion: tuple[float, ...] = ()  # CameraInfo.d of the lens model (empty: none)
+    mount_azimuth: float = 0.0
     mount_elevation: float = 0.0
     pixel_noise_px: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.lens not in ("pinhole", "equidistant"):
+            raise ConfigError(f"camera.lens = {self.lens!r}: allowed 'pinhole' or 'equidistant'")
+        top = math.pi if self.lens == "pinhole" else math.radians(270.0)
+        if not 0 < self.horizontal_fov < top:
+            raise ConfigError(
+                f"camera.horizontal_fov = {math.degrees(self.horizontal_fov):.4g}°: allowed "
+                f"(0, {math.degrees(top):.0f})° for a {self.lens} lens"
+            )
 
 
 @dataclass(frozen=True)
@@ -63,10 +79,24 @@ class SensorSpec:
     miss_probability: float = 0.0
     detect_after_s: float = 0.0  # the object is first seen at this time
     camera: CameraSpec = field(default_factory=CameraSpec)
+    # A rig of several cameras (replaces ``camera`` when given); the first that images the
+    # object gives the feature, tagged with that camera's name.
+    cameras: tuple[CameraSpec, ...] = ()
+    # Bound the avoider's σ, γ and s* to what the rig sees (vpc.avoidance.coverage), unless
+    # the scenario gives that coverage itself.
+    coverage_from_rig: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in ("virtual", "camera"):
             raise ConfigError(f"sensor.mode = {self.mode!r}: allowed 'virtual' or 'camera'")
+        names = [c.name for c in self.rig]
+        if len(set(names)) != len(names):
+            raise ConfigError(f"sensor.cameras: names must differ, got {names}")
+
+    @property
+    def rig(self) -> tuple[CameraSpec, ...]:
+        """The cameras of the rig (``cameras``, or the one ``camera``)."""
+        return self.cameras or (self.camera,)
 
 
 @dataclass(frozen=True)
@@ -133,6 +163,12 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
         default = getattr(cls(), name) if name != "vpc" else None
         if name == "vpc":
             value = VpcSettings.from_dict(value)
+        elif name == "cameras":
+            if not isinstance(value, list):
+                raise ConfigError(f"{where}cameras must be a list of cameras, got {value!r}")
+            value = tuple(
+                _build(CameraSpec, item, f"{where}cameras[{i}].") for i, item in enumerate(value)
+            )
         elif hasattr(default, "__dataclass_fields__"):
             value = _build(type(default), value, f"{where}{name}.")
         elif key.endswith("_deg"):
@@ -148,7 +184,7 @@ def _scalar(value: Any, default: Any, key: str) -> Any:
     try:
         if isinstance(default, tuple):
             converted = tuple(float(v) for v in value)
-            if len(converted) != len(default):
+            if default and len(converted) != len(default):
                 raise ConfigError(f"{key} needs {len(default)} numbers, got {value!r}")
             return converted
         if isinstance(default, bool):

@@ -9,6 +9,7 @@ as the real pipeline does. Both model processing delay and missed detections.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -16,12 +17,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from spherical_vpc_ros.core.camera import CameraModel, mount_rotation
+from spherical_vpc_ros.core.coverage import flat_from_boxes, rig_coverage
 from spherical_vpc_ros.core.derotation import derotate, level_from_body, pixel_to_level_features
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.state import FeatureMeasurement
 from spherical_vpc_ros.core.types import FloatArray
+from spherical_vpc_ros.core.vpc.settings import VpcSettings
 from spherical_vpc_ros.sim.plant import PlantState
-from spherical_vpc_ros.sim.scenario import CameraSpec, MocapSpec, SensorSpec
+from spherical_vpc_ros.sim.scenario import CameraSpec, MocapSpec, Scenario, SensorSpec
 
 
 @dataclass(frozen=True)
@@ -61,9 +64,36 @@ def body_bearing(truth: PlantState, object_ned: FloatArray) -> FloatArray:
 
 
 def camera_from_spec(spec: CameraSpec) -> CameraModel:
-    """The perspective camera of a scenario."""
+    """One camera of a scenario's rig (pinhole or equidistant fisheye)."""
     mount = mount_rotation(spec.mount_azimuth, spec.mount_elevation)
-    return CameraModel.pinhole(spec.width, spec.height, spec.horizontal_fov, R_body_cam=mount)
+    if spec.lens == "equidistant":
+        return CameraModel.fisheye(
+            spec.width,
+            spec.height,
+            spec.horizontal_fov,
+            R_body_cam=mount,
+            distortion=spec.distortion or (0.0, 0.0, 0.0, 0.0),
+        )
+    camera = CameraModel.pinhole(spec.width, spec.height, spec.horizontal_fov, R_body_cam=mount)
+    if spec.distortion:
+        model = "rational_polynomial" if len(spec.distortion) == 8 else "plumb_bob"
+        return CameraModel(camera.width, camera.height, camera.K, spec.distortion, model, mount)
+    return camera
+
+
+@functools.lru_cache(maxsize=64)
+def rig_coverage_of(rig: tuple[CameraSpec, ...]) -> tuple[float, ...]:
+    """``vpc.avoidance.coverage`` (flat boxes) of a scenario's rig (cached: ~0.1 s a camera)."""
+    return flat_from_boxes(rig_coverage([camera_from_spec(spec) for spec in rig]))
+
+
+def avoider_settings(scenario: Scenario) -> VpcSettings:
+    """The scenario's VPC settings, with the camera rig's coverage filled in (24a) when the
+    sensor is a camera rig, ``sensor.coverage_from_rig`` is on and none is given."""
+    settings, sensor = scenario.vpc, scenario.sensor
+    if sensor.mode != "camera" or not sensor.coverage_from_rig or settings.avoidance.coverage:
+        return settings
+    return settings.with_overrides(avoidance={"coverage": rig_coverage_of(sensor.rig)})
 
 
 class FeatureSensor:
@@ -72,7 +102,10 @@ class FeatureSensor:
     def __init__(self, spec: SensorSpec, rng: np.random.Generator) -> None:
         self.spec = spec
         self.rng = rng
-        self.camera = camera_from_spec(spec.camera) if spec.mode == "camera" else None
+        self.rig = [
+            (camera_spec, camera_from_spec(camera_spec))
+            for camera_spec in (spec.rig if spec.mode == "camera" else ())
+        ]
         self.misses = 0
         self.out_of_view = 0
 
@@ -91,26 +124,35 @@ class FeatureSensor:
             self.misses += 1
             return None
         bearing = body_bearing(truth, object_ned)
+        name = ""
         try:
-            if self.camera is None:
+            if not self.rig:
                 sigma, gamma = derotate(bearing, roll_est, pitch_est)
                 noise = self.rng.normal(0.0, self.spec.feature_noise, 2)
                 sigma, gamma = sigma + noise[0], gamma + noise[1]
             else:
-                projection = self.camera.project_body(bearing)
-                if not projection.valid[0]:
+                seen = self._image(bearing)
+                if seen is None:
                     self.out_of_view += 1
                     return None
-                pixel = projection.pixels + self.rng.normal(
-                    0.0, self.spec.camera.pixel_noise_px, (1, 2)
-                )
-                pixel = np.clip(pixel, 0, [self.camera.width, self.camera.height])
-                sigma, gamma = pixel_to_level_features(self.camera, pixel, roll_est, pitch_est)[0]
+                spec, camera, projection = seen
+                pixel = projection + self.rng.normal(0.0, spec.pixel_noise_px, (1, 2))
+                pixel = np.clip(pixel, 0, [camera.width, camera.height])
+                sigma, gamma = pixel_to_level_features(camera, pixel, roll_est, pitch_est)[0]
+                name = spec.name
         except GeometryError:
             return None
         return FeatureMeasurement(
-            time_s, float(sigma), float(math.atan2(math.sin(gamma), math.cos(gamma)))
+            time_s, float(sigma), float(math.atan2(math.sin(gamma), math.cos(gamma))), name
         )
+
+    def _image(self, bearing: FloatArray) -> tuple[CameraSpec, CameraModel, FloatArray] | None:
+        """The first camera of the rig that images ``bearing``, and its pixel."""
+        for spec, camera in self.rig:
+            projection = camera.project_body(bearing)
+            if projection.valid[0]:
+                return spec, camera, projection.pixels
+        return None
 
 
 class DelayLine:

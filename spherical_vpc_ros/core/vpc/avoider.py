@@ -35,6 +35,7 @@ from enum import Enum
 import numpy as np
 
 from spherical_vpc_ros.core.angles import angle_diff, wrap_to_pi
+from spherical_vpc_ros.core.coverage import CoverageBox, box_for, boxes_from_flat
 from spherical_vpc_ros.core.sphere import reduced_feature_rates
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
 from spherical_vpc_ros.core.vpc.bearing_monitor import BearingMonitor
@@ -45,6 +46,11 @@ from spherical_vpc_ros.core.vpc.reference_choice import (
 )
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
 from spherical_vpc_ros.core.vpc.solver import SolveResult, VpcSolver
+
+#: A feature lost this close to (or beyond) its coverage box's edge has left the view (rad).
+VIEW_EDGE = math.radians(6.0)
+#: How far the view bounds are widened around a feature that has drifted to their edge (rad).
+VIEW_SLACK = math.radians(3.0)
 
 
 class Mode(str, Enum):
@@ -130,6 +136,9 @@ class VpcAvoider:
         self._losses = 0  # feature losses (AVOID → HOLD) in this engagement
         self._passed_reported = False  # event passed_object_ignored sent since re-arming
         self._passed_memory = False  # the object last judged is being left behind
+        self._coverage = boxes_from_flat(a.coverage)  # empty: the whole sphere is seen
+        self._view: CoverageBox | None = None  # the coverage box this engagement flies in
+        self._hold_target: FlightCondition | None = None  # what HOLD flies (see _lost_target)
         self.last_output: AvoiderOutput | None = None
 
     # ----------------------------------------------------------------- public API
@@ -216,6 +225,9 @@ class VpcAvoider:
 
     def _engage(self, state: AircraftState, feature: FeatureMeasurement) -> None:
         sigma_ref, gamma_ref = choose_references(self.settings.avoidance, self._window, feature)
+        self._view = box_for(self._coverage, feature.sigma, feature.gamma)
+        if self._view is not None:  # s* inside the rig's view: never lose it by design
+            sigma_ref, gamma_ref = self._view.clip(sigma_ref, gamma_ref)
         self._window.clear()
         self._bearing_watch.restart(state.time_s)
         self._side_judged = False
@@ -250,21 +262,18 @@ class VpcAvoider:
                 if a.on_feature_lost == "resume" or self._losses > a.max_feature_losses:
                     return self._stop(state, events, "stopped_feature_lost")
                 self.mode = Mode.HOLD
+                self._hold_target = self._lost_target(state, events)
             elif self.mode is Mode.HOLD and lost_for > a.lost_feature_timeout_s + a.max_hold_s:
                 return self._stop(state, events, "stopped_hold_timeout")  # no endless hover
         if state.time_s - self._engaged_at >= a.max_avoid_time_s:
             return self._stop(state, events, "stopped_timeout")
         if self.mode is Mode.HOLD:
-            hold = FlightCondition(
-                self.reference[0] if self.reference is not None else state.yaw,
-                self.hold.down if self.hold else 0.0,
-                0.0,
-            )
-            return self._cruise_output(state, events, hold)
+            return self._cruise_output(state, events, self._hold_target)
         assert self._predicted is not None and self.reference is not None
         if predicted:
             self.counters.predicted_features += 1
         x0 = np.array([state.yaw, state.v_down, state.yaw_rate, *self._predicted])
+        self._bound_to_view(x0)
         result = self.solver.solve(x0, self.reference, forward_speed=state.v_forward)
         if result.ok and result.cost > a.stop_threshold:
             self._armed = True
@@ -297,7 +306,7 @@ class VpcAvoider:
             self.settings.model.forward_speed_mps,
             0.0,
             result.cost,
-            self.reference.copy(),
+            self._reported_reference(),
             result,
             predicted,
             tuple(events),
@@ -319,10 +328,83 @@ class VpcAvoider:
         if verdict is None:
             return
         self._side_judged = True
-        if verdict and self.settings.avoidance.switch_side_on_constant_bearing:
+        # With a limited view (a forward camera) the other side lies across the nose: the
+        # switch would turn through the object; letting it pass (_let_pass) does better.
+        limited_view = self._view is not None and not self._view.full_circle
+        if (
+            verdict
+            and self.settings.avoidance.switch_side_on_constant_bearing
+            and not limited_view
+        ):
             self.reference[4] = -self.reference[4]
+            if self._view is not None:
+                self.reference[3:5] = self._view.clip(*self.reference[3:5])
             self.counters.side_switches += 1
             events.append("side_switched")
+
+    def _lost_target(self, state: AircraftState, events: list[str]) -> FlightCondition:
+        """What HOLD flies. A feature lost inside the view (missed detections): stop, hold
+        the heading at detection and the altitude held before (the paper's hover). One lost
+        at the edge of a limited view has left it — an object passing beside or behind:
+        keep flying the present heading and altitude, away from where it was last seen."""
+        view, last = self._view, self._predicted
+        if view is not None and last is not None and view.depth(*last) < VIEW_EDGE:
+            events.append("lost_at_view_edge")
+            speed = self.settings.model.forward_speed_mps
+            return FlightCondition(state.yaw, float(state.position_ned[2]), speed)
+        return FlightCondition(
+            self.reference[0] if self.reference is not None else state.yaw,
+            self.hold.down if self.hold else 0.0,
+            0.0,
+        )
+
+    def _reported_reference(self) -> np.ndarray:
+        """s* as reported (γ* wrapped to (−π, π], whatever arc it is flown on)."""
+        assert self.reference is not None
+        reference = self.reference.copy()
+        reference[4] = float(wrap_to_pi(reference[4]))
+        return reference
+
+    def _bound_to_view(self, x0: np.ndarray) -> None:
+        """Constraint (24a) on the coverage box of this engagement: σ, γ of the prediction
+        stay inside it (widened to hold the present feature, so the QP stays feasible when
+        the object's own motion has carried it towards the edge). x0's and s*'s γ are put
+        on the box's arc, where the bounds apply (the cost wraps γ errors anyway)."""
+        view = self._view
+        if view is None or self.reference is None:
+            return
+        sigma, gamma = float(x0[3]), float(x0[4])
+        self._let_pass(sigma, gamma)
+        slack, b = VIEW_SLACK, self.settings.bounds
+        sigma_bounds = (
+            min(max(view.sigma_min, b.sigma_min), sigma - slack),
+            max(min(view.sigma_max, b.sigma_max), sigma + slack),
+        )
+        if view.full_circle:
+            self.solver.set_feature_bounds(sigma_bounds, None)
+            return
+        centre = 0.5 * (view.gamma_min + view.gamma_max)
+        x0[4] = centre + float(wrap_to_pi(gamma - centre))
+        self.reference[4] = centre + float(wrap_to_pi(self.reference[4] - centre))
+        gamma_bounds = (min(view.gamma_min, x0[4] - slack), max(view.gamma_max, x0[4] + slack))
+        self.solver.set_feature_bounds(sigma_bounds, gamma_bounds)
+
+    def _let_pass(self, sigma: float, gamma: float) -> None:
+        """With a limited view, never steer back towards a feature that has moved further
+        from the nose or the horizon than s* on s*'s side: an object passing beside,
+        above or below drifts outwards by itself, and holding it at s* would follow it
+        (a constant bearing on an approaching object converges on it). s* moves out with
+        the feature, and the view bounds with it (see :meth:`_bound_to_view`), so a passing
+        object leaves the view on its own: a decision, not a loss."""
+        assert self.reference is not None and self._view is not None
+        sigma_ref, gamma_ref = float(self.reference[3]), float(wrap_to_pi(self.reference[4]))
+        gamma = float(wrap_to_pi(gamma))
+        if gamma * gamma_ref > 0 and abs(gamma) > abs(gamma_ref):
+            gamma_ref = gamma
+        below_ref, below = sigma_ref < math.pi / 2, sigma < math.pi / 2
+        if below == below_ref and abs(sigma - math.pi / 2) > abs(sigma_ref - math.pi / 2):
+            sigma_ref = sigma
+        self.reference[3:5] = (sigma_ref, gamma_ref)
 
     def _altitude_band(self) -> tuple[float, float]:
         """[floor, ceiling] of altitude (−z, m) while avoiding: the envelope, and at most
@@ -342,6 +424,9 @@ class VpcAvoider:
         result: SolveResult | None = None,
     ) -> AvoiderOutput:
         events.append(event)
+        if self._view is not None:
+            self.solver.set_feature_bounds(None, None)
+            self._view = None
         self.mode = Mode.RESUME
         self._stopped_at = state.time_s
         self.counters.stops += 1

@@ -50,6 +50,10 @@ N_PARAMETERS = _offset
 X0_SLICE = slice(*_SLICES["x0"])
 X_REF_SLICE = slice(*_SLICES["x_ref"])
 FORWARD_SPEED_INDEX = _SLICES["theta"][0]
+LOWER_BOUNDS_SLICE = slice(*_SLICES["x_lb"])
+UPPER_BOUNDS_SLICE = slice(*_SLICES["x_ub"])
+#: Offsets of σ and γ inside the bounded-state slices.
+SIGMA_BOUND, GAMMA_BOUND = BOUNDED_STATES.index(3), BOUNDED_STATES.index(4)
 
 
 @dataclass(frozen=True)

@@ -226,6 +226,10 @@ class AvoidanceSettings:
     max_altitude_excursion_m: float = 3.0  # nor further than this from the held altitude
     altitude_guard_lead_s: float = 1.0  # the guard acts on the altitude this far ahead too
     max_feature_lead_s: float = 0.5  # features stamped further ahead of the state: rejected
+    # Sensor coverage (24a): level-frame boxes [σ_min, σ_max, γ_min, γ_max] (rad, 4 numbers
+    # per box, see core.coverage) the camera rig sees; the prediction's σ, γ are bounded to
+    # the box that holds the feature and s* is kept inside it. Empty: the whole sphere.
+    coverage: tuple[float, ...] = ()
     # Cruise / resume: hold the pre-detection heading, altitude and forward speed.
     heading_gain: float = 1.0  # yaw-rate command per rad of heading error, 1/s
     altitude_gain: float = 1.0  # v_z reference per m of altitude error, 1/s
@@ -270,6 +274,12 @@ class AvoidanceSettings:
             self.altitude_guard_lead_s,
         )
         _require(self.max_hold_s >= 0, "avoidance.max_hold_s", "≥ 0 s", self.max_hold_s)
+        from spherical_vpc_ros.core.coverage import boxes_from_flat  # (imports the camera)
+
+        try:
+            boxes_from_flat(self.coverage)
+        except ConfigError as error:
+            raise ConfigError(f"avoidance.coverage = {self.coverage!r}: {error}") from None
         _require(
             self.max_feature_losses >= 0,
             "avoidance.max_feature_losses",
@@ -419,9 +429,12 @@ def _section_from_dict(section: str, default: Any, values: dict[str, Any]) -> An
         name = key[:-4] if key.endswith("_deg") else key
         if name not in allowed:
             raise ConfigError(f"unknown setting {section}.{key}; allowed {sorted(allowed)}")
-        if key.endswith("_deg"):
-            value = math.radians(float(value))
         current = getattr(default, name)
+        if key.endswith("_deg"):
+            if isinstance(current, tuple):
+                value = tuple(math.radians(float(v)) for v in value)
+            else:
+                value = math.radians(float(value))
         try:
             if isinstance(current, tuple):
                 value = tuple(float(v) for v in value)

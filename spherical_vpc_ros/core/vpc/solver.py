@@ -29,7 +29,12 @@ import numpy as np
 
 from spherical_vpc_ros.core.vpc.build import build_iteration
 from spherical_vpc_ros.core.vpc.ocp import (
+    BIG,
     FORWARD_SPEED_INDEX,
+    GAMMA_BOUND,
+    LOWER_BOUNDS_SLICE,
+    SIGMA_BOUND,
+    UPPER_BOUNDS_SLICE,
     X0_SLICE,
     X_REF_SLICE,
     ParameterLayout,
@@ -147,6 +152,19 @@ class VpcSolver:
         self._parameters[:] = ParameterLayout(settings).pack(x0, x_ref)
         self._hold = np.array([settings.model.hover_thrust_n, 0.0])
         self._default_speed = settings.model.forward_speed_mps
+
+    def set_feature_bounds(
+        self, sigma: tuple[float, float] | None, gamma: tuple[float, float] | None
+    ) -> None:
+        """Bound the predicted σ and γ (24a) to these intervals for the next solves, e.g. a
+        camera's coverage; None restores the settings' bounds. γ bounds apply to γ as given
+        in x0 (the caller expresses x0's γ on the same arc)."""
+        b = self.settings.bounds
+        sigma = (b.sigma_min, b.sigma_max) if sigma is None else sigma
+        gamma = (b.gamma_min, b.gamma_max) if gamma is None else gamma
+        for start, index in ((LOWER_BOUNDS_SLICE.start, 0), (UPPER_BOUNDS_SLICE.start, 1)):
+            self._parameters[start + SIGMA_BOUND] = np.clip(sigma[index], -BIG, BIG)
+            self._parameters[start + GAMMA_BOUND] = np.clip(gamma[index], -BIG, BIG)
 
     def reset(self) -> None:
         """Forget the warm start and the fallback plan (e.g. when avoidance engages)."""

@@ -1,0 +1,96 @@
+"""Closed loop with real camera coverage (issue: avoidance envelope, sensor coverage): a
+forward camera and a fisheye rig keep the sphere, resume, and never hover on in HOLD."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from spherical_vpc_ros.core.vpc.avoider import Mode
+from spherical_vpc_ros.nodes.graph import config_dir
+from spherical_vpc_ros.sim.closed_loop import MODE_CODES, run_scenario
+from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter
+from spherical_vpc_ros.sim.scenario import scenario_from_dict
+from spherical_vpc_ros.sim.sensors import avoider_settings
+
+FIG5 = yaml.safe_load((config_dir() / "scenarios" / "fig5.yaml").read_text())
+MODEL = EncounterModel.from_yaml(config_dir() / "encounters.yaml")
+
+
+def _fig5_with(sensor: dict) -> dict:
+    return {**FIG5, "sensor": {"rate_hz": 25.0, "delay_s": 0.04, **sensor}}
+
+
+def _hold_spans(series) -> float:
+    """Longest time spent in HOLD at a stretch (s)."""
+    hold = series["mode"] == MODE_CODES[Mode.HOLD]
+    longest = run = 0.0
+    dt = float(np.median(np.diff(series["t"])))
+    for flag in hold:
+        run = run + dt if flag else 0.0
+        longest = max(longest, run)
+    return longest
+
+
+def _unseen_while_avoiding(series) -> float:
+    avoiding = series["mode"] == MODE_CODES[Mode.AVOID]
+    return float(np.mean(np.isnan(series["sigma_meas"][avoiding])))
+
+
+def test_the_default_camera_looks_ahead_and_its_coverage_bounds_the_avoider():
+    scenario = scenario_from_dict(_fig5_with({"mode": "camera"}))
+    assert scenario.sensor.camera.mount_azimuth == 0.0
+    coverage = avoider_settings(scenario).avoidance.coverage
+    assert len(coverage) == 4  # one box: the forward camera's
+    assert math.degrees(coverage[3]) == pytest.approx(37.0, abs=0.5)  # 45° − 8° margin
+    virtual = scenario_from_dict(FIG5)
+    assert avoider_settings(virtual).avoidance.coverage == ()  # the whole sphere
+
+
+def test_a_forward_camera_keeps_the_object_in_view_while_avoiding_and_resumes():
+    kept = run_scenario(scenario_from_dict(_fig5_with({"mode": "camera"})))
+    blind = run_scenario(
+        scenario_from_dict(_fig5_with({"mode": "camera", "coverage_from_rig": False}))
+    )
+    assert not kept.metrics["violated_safety"]
+    assert kept.metrics["stop_reason"] == "stopped"  # J_OPT ≤ ε, not a loss or timeout
+    assert _hold_spans(kept.series) == 0.0
+    # Without the coverage constraint the paper's γ* = 110° turns the object out of view.
+    assert _unseen_while_avoiding(kept.series) < 0.1
+    assert _unseen_while_avoiding(blind.series) > 0.3 or blind.metrics["stop_reason"] != "stopped"
+
+
+@pytest.mark.parametrize(
+    ("rig", "class_name", "seed"),
+    [
+        ("forward_camera", "head_on", 20),  # 2.5× the aircraft's speed, was 0.40 m
+        ("forward_camera", "head_on", 68),  # 2.5×, was 0.19 m
+        ("forward_camera", "oblique", 117),
+        ("fisheye_rig", "crossing_left", 3),
+        ("fisheye_rig", "overtaking", 5),
+        ("fisheye_rig", "descending", 7),
+    ],
+)
+def test_camera_rigs_keep_the_sphere_on_fast_encounters(rig, class_name, seed):
+    model = dataclasses.replace(MODEL, sensor_modes=(rig,))
+    scenario, params = draw_encounter(model, class_name, seed)
+    assert params["cpa_no_avoid_m"] < 0.5 and not params["unavoidable"]
+    result = run_scenario(scenario)
+    m = result.metrics
+    assert not m["violated_safety"], (rig, class_name, seed, m["min_range_m"])
+    assert m["stop_reason"] is not None  # it resumed
+    assert _hold_spans(result.series) <= scenario.vpc.avoidance.max_hold_s + 0.1
+
+
+def test_an_object_a_forward_camera_never_sees_is_flagged_not_counted():
+    model = dataclasses.replace(MODEL, sensor_modes=("forward_camera",))
+    _, params = draw_encounter(model, "overtaking", 1)
+    assert params["outside_coverage"] and params["unavoidable"]
+    assert math.isinf(params["first_in_view_s"])
+    virtual = dataclasses.replace(MODEL, sensor_modes=("virtual",))
+    _, params = draw_encounter(virtual, "overtaking", 1)
+    assert params["first_in_view_s"] == 0.0 and not params["outside_coverage"]
