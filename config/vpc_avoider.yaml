@@ -80,6 +80,8 @@ vpc_avoider:
       altitude_guard_lead_s: 1.0
       # features stamped further ahead of the state are rejected [s] (range 0 … 60)
       max_feature_lead_s: 0.5
+      # camera rig coverage (24a): boxes [σ_min, σ_max, γ_min, γ_max, …] in the level frame, 4 numbers a box; [0, π, −π, π] = the whole sphere (no view constraint) [rad]
+      coverage: [0.0, 3.141592654, -3.141592654, 3.141592654]
       # cruise/resume heading loop gain [1/s] (range 0.001 … 100)
       heading_gain: 1.0
       # cruise/resume altitude loop gain [1/s] (range 0.001 … 100)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
+from spherical_vpc_ros.core.coverage import limited_coverage
 from spherical_vpc_ros.core.vpc.avoider import Mode
 from spherical_vpc_ros.nodes.graph import config_dir
 from spherical_vpc_ros.sim.closed_loop import MODE_CODES, run_scenario
@@ -48,7 +49,7 @@ def test_the_default_camera_looks_ahead_and_its_coverage_bounds_the_avoider():
     assert len(coverage) == 4  # one box: the forward camera's
     assert math.degrees(coverage[3]) == pytest.approx(37.0, abs=0.5)  # 45° − 8° margin
     virtual = scenario_from_dict(FIG5)
-    assert avoider_settings(virtual).avoidance.coverage == ()  # the whole sphere
+    assert limited_coverage(avoider_settings(virtual).avoidance.coverage) == ()  # whole sphere
 
 
 def test_a_forward_camera_keeps_the_object_in_view_while_avoiding_and_resumes():

@@ -30,6 +30,7 @@ from sensor_msgs.msg import CameraInfo, Image, Imu, JointState
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
+from spherical_vpc_ros.core.angles import angle_diff
 from spherical_vpc_ros.core.camera import CameraModel, mount_rotation
 from spherical_vpc_ros.core.derotation import pixel_to_level_features
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
@@ -185,7 +186,7 @@ def test_sphere_projector_node(ros_node, node_process):
         np.array([[400.0, 0, 330], [0, 405.0, 236], [0, 0, 1]]),
         np.array([-0.2, 0.05, 0.0, 0.0, 0.0]),
         "plumb_bob",
-        mount_rotation(3 * math.pi / 4),
+        mount_rotation(0.0),  # the projector's default mount: looking ahead
     )
     roll, pitch = 0.05, -0.03
 
@@ -210,6 +211,56 @@ def test_sphere_projector_node(ros_node, node_process):
     spin_until(ros_node, lambda: False, 0.3)
     assert len(features.messages) == count
     assert spin_until(ros_node, lambda: len(features.messages) > count, 10, step=feed)
+
+
+def test_sphere_projector_rig_tags_each_camera(ros_node, node_process):
+    """Two fisheyes, ahead and astern: each camera's detections go through its own
+    calibration and mount, to ``feature`` and to the camera's own ``c/feature``."""
+    node_process(
+        "spherical_vpc_ros.nodes.sphere_projector",
+        "-p",
+        "cameras:=['front', 'rear']",
+        "-p",
+        f"rig_mounts:=[0.0, 0.0, 0.0, {math.pi}, 0.0, 0.0]",
+    )
+    merged = Inbox(ros_node, Vector3Stamped, "feature")
+    tagged = {
+        name: Inbox(ros_node, Vector3Stamped, f"{name}/feature") for name in ("front", "rear")
+    }
+    imu_pub = ros_node.create_publisher(Imu, "imu", SENSOR_PUB_QOS)
+    pubs = {
+        name: (
+            ros_node.create_publisher(CameraInfo, f"{name}/camera_info", SENSOR_PUB_QOS),
+            ros_node.create_publisher(PointStamped, f"{name}/detection", COMMAND_QOS),
+        )
+        for name in ("front", "rear")
+    }
+    assert wait_for_subscribers(ros_node, [imu_pub, *(p for pair in pubs.values() for p in pair)])
+    fisheye = CameraModel.fisheye(1280, 1024, math.radians(200.0))
+    pixel = (1100.0, 400.0)  # 70° right of the optical axis, above it
+
+    def feed():
+        stamp = ros_node.get_clock().now().to_msg()
+        imu_pub.publish(imu_from_attitude(0.0, 0.0, 0.0, stamp, "base_link"))
+        for info_pub, det_pub in pubs.values():
+            info_pub.publish(camera_info_from_model(fisheye, stamp, "camera_optical_frame"))
+            det = PointStamped()
+            det.header.stamp = stamp
+            det.point.x, det.point.y = pixel
+            det_pub.publish(det)
+
+    assert spin_until(
+        ros_node, lambda: all(len(t.messages) >= 3 for t in tagged.values()), 20, step=feed
+    )
+    for name, azimuth in (("front", 0.0), ("rear", math.pi)):
+        mounted = replace(fisheye, R_body_cam=mount_rotation(azimuth))
+        expected = pixel_to_level_features(mounted, [list(pixel)], 0.0, 0.0)[0]
+        got = feature_from_msg(tagged[name].messages[-1])
+        assert got.sigma == pytest.approx(expected[0], abs=1e-6)
+        assert float(angle_diff(got.gamma, expected[1])) == pytest.approx(0.0, abs=1e-6)
+    assert len(merged.messages) >= len(tagged["front"].messages) + len(tagged["rear"].messages) - 2
+    gammas = [feature_from_msg(m).gamma for m in merged.messages]
+    assert min(abs(g) for g in gammas) < 1.6 < max(abs(g) for g in gammas)  # both cameras
 
 
 def test_feature_detector_node(ros_node, node_process):
@@ -349,8 +400,7 @@ def test_container_composes_nodes_with_node_specific_remaps(ros_node, node_proce
 
     assert spin_until(ros_node, lambda: len(features.messages) >= 3, 30, step=feed)
     got = feature_from_msg(features.messages[-1])
-    mounted = replace(camera, R_body_cam=mount_rotation(3 * math.pi / 4))  # projector default
-    expected = pixel_to_level_features(mounted, [list(truth)], 0.0, 0.0)[0]
+    expected = pixel_to_level_features(camera, [list(truth)], 0.0, 0.0)[0]  # default mount
     assert got.sigma == pytest.approx(expected[0], abs=2e-3)  # ≈ 0.5 px of 320 px focal
     assert got.gamma == pytest.approx(expected[1], abs=2e-3)
 

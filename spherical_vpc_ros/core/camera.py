@@ -119,6 +119,8 @@ class CameraModel:
     distortion: FloatArray = field(default_factory=lambda: np.zeros(5))
     model: DistortionModel = "plumb_bob"
     R_body_cam: Rotation3 = field(default_factory=lambda: mount_rotation(0.0))
+    #: Equidistant lenses: the largest modelled angle from the axis (from the distortion).
+    theta_limit: float = field(init=False, repr=False, compare=False, default=float(np.pi))
 
     def __post_init__(self) -> None:
         K = np.asarray(self.K, dtype=np.float64).reshape(3, 3)
@@ -143,6 +145,8 @@ class CameraModel:
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "distortion", d)
         object.__setattr__(self, "R_body_cam", R)
+        if self.model == "equidistant":
+            object.__setattr__(self, "theta_limit", fisheye_theta_limit(d))
         self._check_plausible()
 
     def _check_plausible(self) -> None:
@@ -249,7 +253,7 @@ class CameraModel:
         y = (pixels[:, 1] - K[1, 2]) / K[1, 1]
         x = (pixels[:, 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
         theta_d = np.hypot(x, y)
-        theta = _fisheye_undistort(theta_d, self.distortion, fisheye_theta_limit(self.distortion))
+        theta = _fisheye_undistort(theta_d, self.distortion, self.theta_limit)
         if not np.all(np.isfinite(theta)):
             raise GeometryError(f"pixel beyond the lens's modelled field of view: {pixels}")
         scale = np.where(theta_d > 1e-12, np.sin(theta) / np.maximum(theta_d, 1e-300), 1.0)
@@ -260,7 +264,7 @@ class CameraModel:
         norm = np.linalg.norm(b, axis=1)
         r = np.hypot(b[:, 0], b[:, 1])
         theta = np.arctan2(r, b[:, 2])
-        in_lens = (norm > 0) & (theta <= fisheye_theta_limit(self.distortion))
+        in_lens = (norm > 0) & (theta <= self.theta_limit)
         theta_d = _fisheye_distort(theta, self.distortion)
         scale = np.where(r > 1e-12 * norm, theta_d / np.maximum(r, 1e-300), 1.0 / norm)
         x, y = b[:, 0] * scale, b[:, 1] * scale

@@ -41,15 +41,25 @@ class CoverageBox:
         values = (self.sigma_min, self.sigma_max, self.gamma_min, self.gamma_max)
         if not all(math.isfinite(v) for v in values):
             raise ConfigError(f"coverage box {values}: every bound must be finite")
+        # Parameter files print π rounded (3.141592654 > π): clamp within a micro-radian.
+        if -1e-6 <= self.sigma_min < 0.0:
+            object.__setattr__(self, "sigma_min", 0.0)
+        if math.pi < self.sigma_max <= math.pi + 1e-6:
+            object.__setattr__(self, "sigma_max", math.pi)
         if not 0.0 <= self.sigma_min < self.sigma_max <= math.pi:
             raise ConfigError(f"coverage box {values}: needs 0 ≤ σ_min < σ_max ≤ π")
-        if not self.gamma_min < self.gamma_max <= self.gamma_min + TWO_PI + 1e-9:
+        if not self.gamma_min < self.gamma_max <= self.gamma_min + TWO_PI + 1e-6:
             raise ConfigError(f"coverage box {values}: needs γ_min < γ_max ≤ γ_min + 2π")
 
     @property
     def full_circle(self) -> bool:
         """Does the box cover every azimuth?"""
-        return self.gamma_max - self.gamma_min >= TWO_PI - 1e-9
+        return self.gamma_max - self.gamma_min >= TWO_PI - 1e-6
+
+    @property
+    def whole_sphere(self) -> bool:
+        """Does the box cover every direction (no view constraint at all)?"""
+        return self.full_circle and self.sigma_min <= 1e-6 and self.sigma_max >= math.pi - 1e-6
 
     def on_arc(self, gamma: float) -> float:
         """γ expressed on the box's arc: γ_min + (γ − γ_min mod 2π)."""
@@ -107,6 +117,12 @@ def boxes_from_flat(values: Sequence[float]) -> tuple[CoverageBox, ...]:
     if len(values) % 4:
         raise ConfigError(f"coverage needs 4 numbers per box, got {len(values)}")
     return tuple(CoverageBox(*map(float, values[i : i + 4])) for i in range(0, len(values), 4))
+
+
+def limited_coverage(values: Sequence[float]) -> tuple[CoverageBox, ...]:
+    """The boxes of ``avoidance.coverage``; none if one of them is the whole sphere."""
+    boxes = boxes_from_flat(values)
+    return () if any(box.whole_sphere for box in boxes) else boxes
 
 
 def flat_from_boxes(boxes: Sequence[CoverageBox]) -> tuple[float, ...]:

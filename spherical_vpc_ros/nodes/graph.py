@@ -16,6 +16,7 @@ import yaml
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
 from spherical_vpc_ros.sim.report import default_scenario_dir
 from spherical_vpc_ros.sim.scenario import Scenario
+from spherical_vpc_ros.sim.sensors import avoider_settings
 
 FEATURE_TOPICS = {"virtual": "/sim/virtual_feature", "camera": "/camera/feature"}
 
@@ -84,8 +85,8 @@ def graph_nodes(
     """The processes to start for ``scenario`` (the recorder last, if ``bag_dir``)."""
     config = config_dir()
     description = yaml.safe_load((graph_file or config / "graph.yaml").read_text())
-    vpc_file = scenario_vpc_parameters(
-        scenario.vpc, work_dir / "params" / "vpc_avoider.scenario.yaml"
+    vpc_file = scenario_vpc_parameters(  # with the camera's coverage (24a) filled in
+        avoider_settings(scenario), work_dir / "params" / "vpc_avoider.scenario.yaml"
     )
     substitutions = {
         "{feature_topic}": FEATURE_TOPICS[scenario.sensor.mode],
@@ -109,6 +110,12 @@ def graph_nodes(
                 "scenario": str(scenario_path),
                 "real_time_factor": real_time_factor,
                 "min_mocap_subscribers": 2 if bag_dir is not None else 1,
+            }
+        if entry["name"] == "sphere_projector":  # the mount of the camera the sim renders
+            camera = scenario.sensor.rig[0]
+            overrides = {
+                "mount.azimuth": camera.mount_azimuth,
+                "mount.elevation": camera.mount_elevation,
             }
         if entry["name"] == "bag_recorder":
             typed = [f"{topic}:{msgtype}" for topic, msgtype in entry["topics"].items()]

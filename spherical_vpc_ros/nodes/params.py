@@ -48,6 +48,8 @@ class ParamSpec:
             return ParameterType.PARAMETER_DOUBLE
         if isinstance(d, str):
             return ParameterType.PARAMETER_STRING
+        if isinstance(d, (list, tuple)) and d and all(isinstance(v, str) for v in d):
+            return ParameterType.PARAMETER_STRING_ARRAY
         if isinstance(d, (list, tuple)):
             return ParameterType.PARAMETER_DOUBLE_ARRAY
         raise TypeError(f"unsupported default for {self.name}: {d!r}")
@@ -76,6 +78,8 @@ class ParamSpec:
 
 
 def _ros_value(spec: ParamSpec) -> Any:
+    if spec.type == ParameterType.PARAMETER_STRING_ARRAY:
+        return [str(v) for v in spec.default]
     if isinstance(spec.default, tuple):
         return [float(v) for v in spec.default]
     return spec.default

@@ -99,7 +99,7 @@ class SimNode(Node):
         self._values = declare_parameters(self, SPECS)
         self.scenario = load_scenario(resolve_scenario(str(self._values["scenario"])))
         self.world = World(self.scenario)
-        spec = self.scenario.sensor.camera
+        spec = self.scenario.sensor.rig[0]  # (one rendered camera: the rig's first)
         self.camera = camera_from_spec(spec)
         # No terrain band: the renderer's background is fixed in the image, so a horizon
         # would not move with the aircraft's attitude (static clutter the detector would

@@ -7,11 +7,18 @@ Publishes ``feature`` (geometry_msgs/Vector3Stamped): the unit line of sight in
 The pixel is back-projected exactly through the intrinsics and distortion, rotated by the
 camera mount (parameters) into the body, and de-rotated by the roll and pitch nearest in
 time to the image (within ``attitude_tolerance_s``).
+
+A rig of several cameras (one detector each): ``cameras`` names them; camera ``c`` is read
+from ``c/detection`` and ``c/camera_info``, mounted as given by its three numbers in
+``rig_mounts``, and its features go to ``feature`` (all cameras: what the avoider reads) and
+``c/feature`` (tagged by topic). ``cameras: ['']`` is the one camera of the node's own
+topics, mounted by ``mount.*``.
 """
 
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 import sys
 from collections import deque
@@ -24,7 +31,7 @@ from sensor_msgs.msg import CameraInfo, Imu
 
 from spherical_vpc_ros.core.camera import CameraModel, mount_rotation
 from spherical_vpc_ros.core.derotation import pixel_to_level_features
-from spherical_vpc_ros.core.errors import GeometryError
+from spherical_vpc_ros.core.errors import ConfigError, GeometryError
 from spherical_vpc_ros.core.state import FeatureMeasurement
 from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
@@ -46,8 +53,9 @@ PI = math.pi
 SPECS = [
     ParamSpec(
         "mount.azimuth",
-        3 * PI / 4,
-        "optical axis azimuth in the body x–y plane, from forward towards the right wing",
+        0.0,
+        "optical axis azimuth in the body x–y plane, from forward towards the right wing "
+        "(0: looking ahead; the paper's camera: 3π/4)",
         "rad",
         -PI,
         PI,
@@ -60,7 +68,35 @@ SPECS = [
         "attitude_tolerance_s", 0.05, "largest |t_image − t_attitude| accepted", "s", 0.0, 5.0
     ),
     ParamSpec("frame_id", "base_stabilized", "frame of the published feature"),
+    ParamSpec(
+        "cameras",
+        [""],
+        "names of the rig's cameras (topics c/detection, c/camera_info, c/feature); "
+        "[''] = one camera on detection, camera_info, mounted by mount.*",
+        read_only=True,
+    ),
+    ParamSpec(
+        "rig_mounts",
+        (0.0, 0.0, 0.0),
+        "azimuth, elevation, roll of each named camera's mount, 3 numbers a camera (as mount.*)",
+        "rad",
+    ),
 ]
+
+
+class CameraInput:
+    """One camera of the rig: its mount, its last good calibration and its feature topic."""
+
+    def __init__(self, name: str, mount: Any) -> None:
+        self.name = name
+        self.mount = mount
+        self.info: CameraInfo | None = None
+        self.camera: CameraModel | None = None
+        self.publisher: Any = None  # c/feature for a named camera
+
+    def topic(self, base: str) -> str:
+        """The camera's own topic ``base`` (``c/base``, or ``base`` for the unnamed one)."""
+        return f"{self.name}/{base}" if self.name else base
 
 
 class SphereProjectorNode(Node):
@@ -69,10 +105,12 @@ class SphereProjectorNode(Node):
     def __init__(self) -> None:
         super().__init__("sphere_projector")
         self._values: dict[str, Any] = declare_parameters(self, SPECS)
-        install_validator(self, SPECS, lambda _v: None, self._apply)
-        self._mount = self._mount_from(self._values)
-        self._info: CameraInfo | None = None
-        self._camera: CameraModel | None = None
+        reason = _validate(self._values)
+        if reason is not None:
+            raise ConfigError(f"sphere_projector: {reason}")
+        install_validator(self, SPECS, _validate, self._apply)
+        self._inputs = [CameraInput(name, None) for name in self._values["cameras"]]
+        self._set_mounts(self._values)
         self._attitude: deque[tuple[float, float, float]] = deque(maxlen=400)
         self.counters = {
             "detections": 0,
@@ -86,39 +124,47 @@ class SphereProjectorNode(Node):
         }
         self._feature = self.create_publisher(Vector3Stamped, "feature", COMMAND_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
-        self.create_subscription(
-            PointStamped,
-            "detection",
-            guarded(self, self._on_detection, self.counters),
-            COMMAND_QOS,
-        )
-        self.create_subscription(
-            CameraInfo, "camera_info", guarded(self, self._on_info, self.counters), SENSOR_QOS
-        )
+        for camera in self._inputs:
+            if camera.name:
+                camera.publisher = self.create_publisher(
+                    Vector3Stamped, camera.topic("feature"), COMMAND_QOS
+                )
+            self.create_subscription(
+                PointStamped,
+                camera.topic("detection"),
+                guarded(self, functools.partial(self._on_detection, camera), self.counters),
+                COMMAND_QOS,
+            )
+            self.create_subscription(
+                CameraInfo,
+                camera.topic("camera_info"),
+                guarded(self, functools.partial(self._on_info, camera), self.counters),
+                SENSOR_QOS,
+            )
         self.create_subscription(
             Imu, "imu", guarded(self, self._on_imu, self.counters), SENSOR_QOS
         )
         diagnostics_timer(self, self._publish_diagnostics, self.counters)
+        names = ", ".join(c.name or "(unnamed)" for c in self._inputs)
+        self.get_logger().info(f"projecting detections of {len(self._inputs)} camera(s): {names}")
 
-    @staticmethod
-    def _mount_from(values: dict[str, Any]):
-        return mount_rotation(
-            values["mount.azimuth"], values["mount.elevation"], values["mount.roll"]
-        )
+    def _set_mounts(self, values: dict[str, Any]) -> None:
+        for camera, mount in zip(self._inputs, _mounts(values), strict=True):
+            camera.mount = mount
+            camera.camera = None  # rebuilt with the new mount on the next detection
 
     def _apply(self, values: dict[str, Any]) -> None:
         self._values = values
-        self._mount = self._mount_from(values)
-        self._camera = None  # rebuilt with the new mount on the next detection
+        self._set_mounts(values)
 
-    def _on_info(self, msg: CameraInfo) -> None:
+    def _on_info(self, source: CameraInput, msg: CameraInfo) -> None:
         try:  # build now: an implausible calibration never replaces a good one
-            camera = camera_from_info(msg, self._mount)
+            camera = camera_from_info(msg, source.mount)
         except GeometryError as error:
             self.counters["camera_info_rejected"] += 1
             self.get_logger().warning(f"camera_info rejected: {error}", throttle_duration_sec=5.0)
             return
-        self._info, self._camera = msg, camera
+        source.info, source.camera = msg, camera
 
     def _on_imu(self, msg: Imu) -> None:
         try:
@@ -139,9 +185,9 @@ class SphereProjectorNode(Node):
         candidates = [self._attitude[j] for j in (i - 1, i) if 0 <= j < len(times)]
         return min(candidates, key=lambda a: abs(a[0] - t))
 
-    def _on_detection(self, msg: PointStamped) -> None:
+    def _on_detection(self, source: CameraInput, msg: PointStamped) -> None:
         self.counters["detections"] += 1
-        if self._info is None:
+        if source.info is None:
             self.counters["no_camera_info"] += 1
             return
         t = stamp_to_seconds(msg.header.stamp)
@@ -153,20 +199,23 @@ class SphereProjectorNode(Node):
             self.counters["stale_attitude"] += 1
             return
         try:
-            if self._camera is None:
-                self._camera = camera_from_info(self._info, self._mount)
+            if source.camera is None:
+                source.camera = camera_from_info(source.info, source.mount)
             sigma, gamma = pixel_to_level_features(
-                self._camera, [[msg.point.x, msg.point.y]], attitude[1], attitude[2]
+                source.camera, [[msg.point.x, msg.point.y]], attitude[1], attitude[2]
             )[0]
         except GeometryError as error:
             self.counters["invalid"] += 1
             self.get_logger().warning(f"detection rejected: {error}", throttle_duration_sec=1.0)
             return
         out = feature_to_msg(
-            FeatureMeasurement(t, float(sigma), float(gamma)), str(self._values["frame_id"])
+            FeatureMeasurement(t, float(sigma), float(gamma), source.name),
+            str(self._values["frame_id"]),
         )
         out.header.stamp = msg.header.stamp  # keep the image's exact stamp
         self._feature.publish(out)
+        if source.publisher is not None:
+            source.publisher.publish(out)
         self.counters["published"] += 1
 
     def _publish_diagnostics(self) -> None:
@@ -175,6 +224,34 @@ class SphereProjectorNode(Node):
         self._diagnostics.publish(
             diagnostic_array(self, "projector", level, "running", dict(self.counters))
         )
+
+
+def _mounts(values: dict[str, Any]) -> list[Any]:
+    """The mount rotation of each camera of the rig, in ``cameras`` order."""
+    names = list(values["cameras"])
+    if names == [""]:
+        return [
+            mount_rotation(
+                values["mount.azimuth"], values["mount.elevation"], values["mount.roll"]
+            )
+        ]
+    flat = list(values["rig_mounts"])
+    return [mount_rotation(*flat[3 * i : 3 * i + 3]) for i in range(len(names))]
+
+
+def _validate(values: dict[str, Any]) -> str | None:
+    """Refuse a rig whose names or mounts do not fit (why, for the person setting them)."""
+    names = list(values["cameras"])
+    if names == [""]:
+        return None
+    if not names or any(not n or "/" in n.strip("/") or n != n.strip() for n in names):
+        return f"cameras = {names}: non-empty names (single topic namespaces), or ['']"
+    if len(set(names)) != len(names):
+        return f"cameras = {names}: names must differ"
+    flat = list(values["rig_mounts"])
+    if len(flat) != 3 * len(names) or not all(math.isfinite(v) for v in flat):
+        return f"rig_mounts needs 3 finite numbers per camera ({3 * len(names)}), got {flat}"
+    return None
 
 
 def main(args: list[str] | None = None) -> None:

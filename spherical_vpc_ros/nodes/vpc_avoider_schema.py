@@ -205,6 +205,13 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         0.0,
         60.0,
     ),
+    "avoidance.coverage": (
+        "rad",
+        "camera rig coverage (24a): boxes [σ_min, σ_max, γ_min, γ_max, …] in the level frame, "
+        "4 numbers a box; [0, π, −π, π] = the whole sphere (no view constraint)",
+        None,
+        None,
+    ),
     "avoidance.heading_gain": ("1/s", "cruise/resume heading loop gain", 1e-3, 100.0),
     "avoidance.altitude_gain": ("1/s", "cruise/resume altitude loop gain", 1e-3, 100.0),
     "avoidance.vertical_speed_gain": (

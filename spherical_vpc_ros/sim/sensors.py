@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from spherical_vpc_ros.core.camera import CameraModel, mount_rotation
-from spherical_vpc_ros.core.coverage import flat_from_boxes, rig_coverage
+from spherical_vpc_ros.core.camera import CameraModel, DistortionModel, mount_rotation
+from spherical_vpc_ros.core.coverage import flat_from_boxes, limited_coverage, rig_coverage
 from spherical_vpc_ros.core.derotation import derotate, level_from_body, pixel_to_level_features
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.state import FeatureMeasurement
@@ -76,8 +76,11 @@ def camera_from_spec(spec: CameraSpec) -> CameraModel:
         )
     camera = CameraModel.pinhole(spec.width, spec.height, spec.horizontal_fov, R_body_cam=mount)
     if spec.distortion:
-        model = "rational_polynomial" if len(spec.distortion) == 8 else "plumb_bob"
-        return CameraModel(camera.width, camera.height, camera.K, spec.distortion, model, mount)
+        model: DistortionModel = (
+            "rational_polynomial" if len(spec.distortion) == 8 else "plumb_bob"
+        )
+        distortion = np.asarray(spec.distortion, dtype=np.float64)
+        return CameraModel(camera.width, camera.height, camera.K, distortion, model, mount)
     return camera
 
 
@@ -91,7 +94,8 @@ def avoider_settings(scenario: Scenario) -> VpcSettings:
     """The scenario's VPC settings, with the camera rig's coverage filled in (24a) when the
     sensor is a camera rig, ``sensor.coverage_from_rig`` is on and none is given."""
     settings, sensor = scenario.vpc, scenario.sensor
-    if sensor.mode != "camera" or not sensor.coverage_from_rig or settings.avoidance.coverage:
+    given = limited_coverage(settings.avoidance.coverage)
+    if sensor.mode != "camera" or not sensor.coverage_from_rig or given:
         return settings
     return settings.with_overrides(avoidance={"coverage": rig_coverage_of(sensor.rig)})
 

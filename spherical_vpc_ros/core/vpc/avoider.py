@@ -35,7 +35,7 @@ from enum import Enum
 import numpy as np
 
 from spherical_vpc_ros.core.angles import angle_diff, wrap_to_pi
-from spherical_vpc_ros.core.coverage import CoverageBox, box_for, boxes_from_flat
+from spherical_vpc_ros.core.coverage import CoverageBox, box_for, limited_coverage
 from spherical_vpc_ros.core.sphere import reduced_feature_rates
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
 from spherical_vpc_ros.core.vpc.bearing_monitor import BearingMonitor
@@ -136,7 +136,7 @@ class VpcAvoider:
         self._losses = 0  # feature losses (AVOID → HOLD) in this engagement
         self._passed_reported = False  # event passed_object_ignored sent since re-arming
         self._passed_memory = False  # the object last judged is being left behind
-        self._coverage = boxes_from_flat(a.coverage)  # empty: the whole sphere is seen
+        self._coverage = limited_coverage(a.coverage)  # empty: the whole sphere is seen
         self._view: CoverageBox | None = None  # the coverage box this engagement flies in
         self._hold_target: FlightCondition | None = None  # what HOLD flies (see _lost_target)
         self.last_output: AvoiderOutput | None = None
@@ -374,7 +374,8 @@ class VpcAvoider:
         if view is None or self.reference is None:
             return
         sigma, gamma = float(x0[3]), float(x0[4])
-        self._let_pass(sigma, gamma)
+        if self.settings.avoidance.reference_mode != "fixed":  # a given s* is flown as given
+            self._let_pass(sigma, gamma)
         slack, b = VIEW_SLACK, self.settings.bounds
         sigma_bounds = (
             min(max(view.sigma_min, b.sigma_min), sigma - slack),
@@ -399,7 +400,10 @@ class VpcAvoider:
         assert self.reference is not None and self._view is not None
         sigma_ref, gamma_ref = float(self.reference[3]), float(wrap_to_pi(self.reference[4]))
         gamma = float(wrap_to_pi(gamma))
-        if gamma * gamma_ref > 0 and abs(gamma) > abs(gamma_ref):
+        # (γ: only for a view limited in azimuth; a rig that sees every azimuth keeps the
+        # object wherever s* puts it, and an object aft of s* is overtaking, not passing.)
+        limited_azimuth = not self._view.full_circle
+        if limited_azimuth and gamma * gamma_ref > 0 and abs(gamma) > abs(gamma_ref):
             gamma_ref = gamma
         below_ref, below = sigma_ref < math.pi / 2, sigma < math.pi / 2
         if below == below_ref and abs(sigma - math.pi / 2) > abs(sigma_ref - math.pi / 2):

@@ -228,8 +228,9 @@ class AvoidanceSettings:
     max_feature_lead_s: float = 0.5  # features stamped further ahead of the state: rejected
     # Sensor coverage (24a): level-frame boxes [σ_min, σ_max, γ_min, γ_max] (rad, 4 numbers
     # per box, see core.coverage) the camera rig sees; the prediction's σ, γ are bounded to
-    # the box that holds the feature and s* is kept inside it. Empty: the whole sphere.
-    coverage: tuple[float, ...] = ()
+    # the box that holds the feature and s* is kept inside it. The default box is the whole
+    # sphere (the paper's virtual point): no view constraint.
+    coverage: tuple[float, ...] = (0.0, math.pi, -math.pi, math.pi)
     # Cruise / resume: hold the pre-detection heading, altitude and forward speed.
     heading_gain: float = 1.0  # yaw-rate command per rad of heading error, 1/s
     altitude_gain: float = 1.0  # v_z reference per m of altitude error, 1/s
