@@ -58,6 +58,8 @@ record:
     /vpc/mode: std_msgs/msg/String
     /vpc/solve_time_ms: std_msgs/msg/Float64
     /vpc/input_stamp: std_msgs/msg/Header
+    /vpc/provenance: std_msgs/msg/Int64MultiArray
+    /vpc/provenance_inputs: std_msgs/msg/String
     /vpc/predicted_path: nav_msgs/msg/Path
     /vpc/markers: visualization_msgs/msg/MarkerArray
     /sim/markers: visualization_msgs/msg/MarkerArray

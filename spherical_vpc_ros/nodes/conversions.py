@@ -46,6 +46,11 @@ def seconds_to_stamp(seconds: float) -> TimeMsg:
 feature_from_msg = feature_from_vector
 
 
+def stamp_nanoseconds(stamp: TimeMsg) -> int:
+    """builtin_interfaces/Time → integer nanoseconds (exact)."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
 def feature_to_msg(feature: FeatureMeasurement, frame_id: str) -> Vector3Stamped:
     """(σ, γ) feature → unit line of sight in FLU ``frame_id``."""
     msg = Vector3Stamped()

@@ -7,7 +7,7 @@ the same nodes with the same parameter files, remaps and sim-time setting.
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -57,19 +57,8 @@ class NodeLaunch:
 
 def scenario_vpc_parameters(settings: VpcSettings, path: Path) -> Path:
     """Write the scenario's VPC settings as a vpc_avoider parameter file (overrides)."""
-    values: dict[str, Any] = {}
-    for section in fields(settings):
-        part = getattr(settings, section.name)
-        values[section.name] = {
-            f.name: (
-                list(getattr(part, f.name))
-                if isinstance(getattr(part, f.name), tuple)
-                else getattr(part, f.name)
-            )
-            for f in fields(part)
-        }
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(yaml.safe_dump({"vpc_avoider": {"ros__parameters": values}}))
+    path.write_text(yaml.safe_dump({"vpc_avoider": {"ros__parameters": settings.to_dict()}}))
     return path
 
 

@@ -13,6 +13,12 @@ Publishes (each control period Ts, on the node's clock — sim time when ``use_s
     ``vpc/mode`` (std_msgs/String, latched): cruise | avoid | hold | resume.
     ``vpc/input_stamp`` (std_msgs/Header): stamp of the image whose feature the command used
     (for end-to-end latency).
+    ``vpc/provenance`` (std_msgs/Int64MultiArray), every control step: what the step's
+    command depends on, for exact replay (``bag.replay avoider``): [step, step time ns,
+    stamp ns of the state used (−1: none, safe hold), stamp ns of the feature held (−1:
+    none), settings revision].
+    ``vpc/provenance_inputs`` (std_msgs/String, latched; again on every parameter change):
+    YAML with the resolved state and feature topics and the VPC settings of each revision.
     ``vpc/predicted_path`` (nav_msgs/Path, ``world_frame_id``): the predicted flight over the
     horizon, dead-reckoned from the predicted headings and vertical speeds at the forward
     speed (the VPC state holds no position); orientation = predicted yaw.
@@ -32,11 +38,12 @@ import sys
 from dataclasses import replace
 from typing import Any
 
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
-from std_msgs.msg import Float64, Header, String
+from std_msgs.msg import Float64, Header, Int64MultiArray, MultiArrayDimension, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from spherical_vpc_ros.core.errors import GeometryError
@@ -60,6 +67,7 @@ from spherical_vpc_ros.nodes.common import (
 from spherical_vpc_ros.nodes.conversions import (
     feature_from_msg,
     seconds_to_stamp,
+    stamp_nanoseconds,
     state_from_odometry,
 )
 from spherical_vpc_ros.nodes.params import ParamSpec, declare_parameters, install_validator
@@ -95,6 +103,10 @@ NODE_SPECS = [
 ]
 
 
+#: Labels of the ``vpc/provenance`` entries (the layout's one dimension label).
+PROVENANCE_FIELDS = "step,step_time_ns,state_stamp_ns,feature_stamp_ns,settings_revision"
+
+
 def _check_node_values(values: dict[str, Any]) -> str | None:
     if values.get("control_trigger") not in ("timer", "feature"):
         return f"control_trigger = {values.get('control_trigger')!r}: allowed 'timer' or 'feature'"
@@ -114,10 +126,13 @@ class VpcAvoiderNode(Node):
             raise ValueError(f"invalid parameters: {reason}")
         self.settings = settings_from_parameters(values)
         self.avoider = VpcAvoider(self.settings)  # builds/loads the compiled solver once
+        self._revision = 0  # settings revision, counted up on every accepted change
         install_validator(self, self._vpc_specs, validation_error, self._apply)
         install_validator(self, NODE_SPECS, _check_node_values, self._node_values.update)
         self._state: AircraftState | None = None
         self._feature: FeatureMeasurement | None = None
+        self._state_stamp_ns = -1  # exact header stamps of the held inputs (provenance)
+        self._feature_stamp_ns = -1
         self.counters = {
             "features": 0,
             "features_rejected": 0,
@@ -127,10 +142,10 @@ class VpcAvoiderNode(Node):
             "steps": 0,
             "unplottable_plans": 0,
         }
-        self.create_subscription(
+        self._feature_sub = self.create_subscription(
             Vector3Stamped, "feature", guarded(self, self._on_feature, self.counters), SENSOR_QOS
         )
-        self.create_subscription(
+        self._state_sub = self.create_subscription(
             Odometry, "state", guarded(self, self._on_state, self.counters), SENSOR_QOS
         )
         self._setpoint = self.create_publisher(TwistStamped, "vpc/setpoint", COMMAND_QOS)
@@ -142,6 +157,11 @@ class VpcAvoiderNode(Node):
         self._input_stamp = self.create_publisher(Header, "vpc/input_stamp", COMMAND_QOS)
         self._solve_time = self.create_publisher(Float64, "vpc/solve_time_ms", COMMAND_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
+        self._provenance = self.create_publisher(Int64MultiArray, "vpc/provenance", COMMAND_QOS)
+        self._provenance_inputs = self.create_publisher(
+            String, "vpc/provenance_inputs", LATCHED_QOS
+        )
+        self._publish_provenance_inputs()
         self._last_mode = ""
         self._last_step = -float("inf")
         self.create_timer(
@@ -159,6 +179,21 @@ class VpcAvoiderNode(Node):
         self.settings = settings
         self.avoider.settings = settings
         self.avoider.solver.update_settings(settings)
+        self._revision += 1
+        self._publish_provenance_inputs()
+
+    def _publish_provenance_inputs(self) -> None:
+        """What a replay needs besides the bag's messages: where the inputs came from and
+        the settings from this revision on."""
+        text = yaml.safe_dump(
+            {
+                "state_topic": self._state_sub.topic_name,
+                "feature_topic": self._feature_sub.topic_name,
+                "settings_revision": self._revision,
+                "settings": self.settings.to_dict(),
+            }
+        )
+        self._provenance_inputs.publish(String(data=text))
 
     # ------------------------------------------------------------ inputs
     def _on_feature(self, msg: Vector3Stamped) -> None:
@@ -179,12 +214,14 @@ class VpcAvoiderNode(Node):
             return
         self.counters["features"] += 1
         self._feature = feature
+        self._feature_stamp_ns = stamp_nanoseconds(msg.header.stamp)
         if self._node_values["control_trigger"] == "feature":
             self._control_step()
 
     def _on_state(self, msg: Odometry) -> None:
         try:
             self._state = state_from_odometry(msg)
+            self._state_stamp_ns = stamp_nanoseconds(msg.header.stamp)
             self.counters["states"] += 1
         except GeometryError as error:
             self.counters["states_rejected"] += 1
@@ -203,17 +240,27 @@ class VpcAvoiderNode(Node):
         self._control_step()
 
     def _control_step(self) -> None:
-        now = self._now()
+        now_ns = self.get_clock().now().nanoseconds
+        now = now_ns * 1e-9  # the step time, exactly as replay recomputes it
         self._last_step = now
         self.counters["steps"] += 1
         state = self._state
         timeout = float(self._node_values["state_timeout_s"])
         if state is None or now - state.time_s > timeout or now < state.time_s - timeout:
             self.counters["stale_state_steps"] += 1
+            self._publish_step_provenance(now_ns, -1)
             self._publish_hold(now)
             return
+        self._publish_step_provenance(now_ns, self._state_stamp_ns)
         output = self.avoider.step(replace(state, time_s=now), self._feature)
         self._publish(output, state)
+
+    def _publish_step_provenance(self, now_ns: int, state_stamp_ns: int) -> None:
+        feature_ns = self._feature_stamp_ns if self._feature is not None else -1
+        row = [self.counters["steps"], now_ns, state_stamp_ns, feature_ns, self._revision]
+        msg = Int64MultiArray(data=row)
+        msg.layout.dim = [MultiArrayDimension(label=PROVENANCE_FIELDS, size=len(row), stride=1)]
+        self._provenance.publish(msg)
 
     def _publish_hold(self, now: float) -> None:
         hover = self.settings.model.hover_thrust_n

@@ -391,6 +391,18 @@ class VpcSettings:
         hover = self.model.hover_thrust_n
         return self.bounds.thrust_min_ratio * hover, self.bounds.thrust_max_ratio * hover
 
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """The nested mapping :meth:`from_dict` reads (tuples as lists): what parameter
+        files and recorded provenance hold."""
+        out: dict[str, dict[str, Any]] = {}
+        for section in fields(self):
+            part = getattr(self, section.name)
+            values = {f.name: getattr(part, f.name) for f in fields(part)}
+            out[section.name] = {
+                k: list(v) if isinstance(v, tuple) else v for k, v in values.items()
+            }
+        return out
+
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None) -> VpcSettings:
         """Build from a nested mapping (YAML); keys ending in ``_deg`` are converted."""
