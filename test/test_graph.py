@@ -6,6 +6,7 @@ import json
 import math
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -118,28 +119,47 @@ def test_plot_and_summary_written(demo_run):
     assert summary["solver_ms_median"] is not None and summary["solver_ms_median"] < 5.0
 
 
-def test_replaying_the_bag_through_the_core_reproduces_the_commands(demo_run, tmp_path):
-    """The bag replay regression check: the same settings reproduce the recorded commands;
-    a changed weight does not."""
-    import yaml
-
-    from spherical_vpc_ros.bag.replay import replay, settings_from_files
+def test_exact_replay_reproduces_every_recorded_command(demo_run):
+    """The bag this test run recorded over DDS, replayed through a fresh core with the
+    exact inputs each step used: every command, bit for bit."""
+    from spherical_vpc_ros.bag.avoider_replay import replay_avoider
 
     out, _, _ = demo_run
-    files = [REPO / "config" / "vpc_avoider.yaml", out / "params" / "vpc_avoider.scenario.yaml"]
-    same = replay(out / "bag", settings_from_files(files))
-    assert same["steps"] > 300
-    # Reception order only approximates what the node had at each step (exact replay is
-    # issue 11): typically 0.78–0.80 agree, seen as low as 0.56 once; a changed weight
-    # gives ≈ 0.34 and a median yaw-rate difference 15–30× larger.
-    assert same["match_fraction"] >= 0.5 and same["yaw_rate_diff_median"] < 0.01
-    changed = yaml.safe_load(files[1].read_text())
-    changed["vpc_avoider"]["ros__parameters"]["cost"]["q_diag"][4] = 10.0  # Q_γ 40 → 10
-    path = tmp_path / "changed.yaml"
-    path.write_text(yaml.safe_dump(changed))
-    other = replay(out / "bag", settings_from_files([files[0], path]))
-    assert other["match_fraction"] < same["match_fraction"] - 0.15
-    assert other["yaw_rate_diff_median"] > 3 * same["yaw_rate_diff_median"]
+    result = replay_avoider(out / "bag")
+    assert result.steps > 300 and result.missing_inputs == 0
+    assert result.match_fraction == 1.0 and result.max_abs_diff <= 1e-9
+    assert result.first_mismatch_step is None and result.ok
+    assert result.state_topic == "/state" and result.feature_topic == "/sim/virtual_feature"
+
+
+def test_exact_replay_reports_a_changed_weight_at_its_first_step(demo_run, tmp_path):
+    out, _, _ = demo_run
+    changed = tmp_path / "q_gamma.yaml"
+    changed.write_text(
+        "vpc_avoider:\n  ros__parameters:\n    cost:\n"
+        "      q_diag: [0.5, 2.0, 0.1, 40.0, 10.0]\n"  # Q_γ 40 → 10
+    )
+    command = [sys.executable, "-m", "spherical_vpc_ros.bag.replay", "avoider", str(out / "bag")]
+    same = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    assert same.returncode == 0, same.stdout + same.stderr
+    assert (
+        same.stdout.strip()
+        .splitlines()[-1]
+        .startswith("match_fraction=1 max_abs_diff=0 first_mismatch_step=none")
+    )
+    other = subprocess.run(
+        [*command, "--params", str(changed)], capture_output=True, text=True, timeout=120
+    )
+    assert other.returncode == 1, other.stdout + other.stderr
+    last = dict(item.split("=") for item in other.stdout.strip().splitlines()[-1].split())
+    assert float(last["match_fraction"]) < 1.0 and float(last["max_abs_diff"]) > 1e-6
+    # The first differing step is the first step of avoidance (Q acts only in AVOID).
+    engaged = min(t for _, t, msg in messages(out / "bag", ["/vpc/mode"]) if msg.data == "avoid")
+    steps = {
+        int(m.data[0]): int(m.data[1]) for _, _, m in messages(out / "bag", ["/vpc/provenance"])
+    }
+    first = int(last["first_mismatch_step"])
+    assert steps[first] >= engaged - 50_000_000  # not before avoidance began (± a step)
 
 
 def test_a_rerun_never_deletes_or_overwrites_a_previous_bag(tmp_path):
@@ -155,3 +175,86 @@ def test_a_rerun_never_deletes_or_overwrites_a_previous_bag(tmp_path):
     third = new_bag_dir(tmp_path)
     assert third not in (first, second)
     assert (first / "metadata.yaml").read_text() == "kept"
+
+
+def test_the_player_drives_a_live_avoider_like_the_recording(demo_run, tmp_path):
+    """Play the recorded state and feature, with the bag's time on /clock, into a fresh
+    vpc_avoider process: it flies the same encounter (same modes, nearly the same
+    yaw-rate commands; DDS timing decides which sample each step sees)."""
+    from ros_helpers import start_node, stop_node
+
+    out, _, _ = demo_run
+    log = tmp_path / "avoider.log"
+    avoider = start_node(
+        "spherical_vpc_ros.nodes.vpc_avoider",
+        "--params-file",
+        str(REPO / "config" / "vpc_avoider.yaml"),
+        "--params-file",
+        str(out / "params" / "vpc_avoider.scenario.yaml"),
+        "-p",
+        "use_sim_time:=true",
+        "-r",
+        "vpc/setpoint:=/live/setpoint",
+        "-r",
+        "vpc/mode:=/live/mode",
+        log=log,
+    )
+    recorder_bag = tmp_path / "live"
+    recorder = start_node(
+        "spherical_vpc_ros.nodes.bag_recorder",
+        "-p",
+        f"output:={recorder_bag}",
+        "-p",
+        "topics:=['/live/setpoint', '/live/mode']",
+        log=tmp_path / "recorder.log",
+    )
+    time.sleep(3.0)  # both processes up (the avoider loads its compiled solver)
+    played = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "spherical_vpc_ros.bag.play",
+            str(out / "bag"),
+            "--clock",
+            "--delay",
+            "2.0",
+            "--topics",
+            "/state",
+            "/sim/virtual_feature",
+            "--remap",
+            "/sim/virtual_feature:=/feature",
+        ],
+        env=ros_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert played.returncode == 0, played.stdout + played.stderr
+    assert "played" in played.stdout
+    assert stop_node(avoider) == 0, log.read_text()[-3000:]
+    assert stop_node(recorder) == 0
+    recorded = {
+        stamp_key(m.header.stamp): -m.twist.angular.z
+        for _, _, m in messages(out / "bag", ["/vpc/setpoint"])
+    }
+    live = {
+        stamp_key(m.header.stamp): -m.twist.angular.z
+        for _, _, m in messages(recorder_bag, ["/live/setpoint"])
+    }
+    times = np.array(sorted(recorded))
+    diffs = []
+    for t, yaw_rate in live.items():
+        nearest = times[np.argmin(np.abs(times - t))]
+        if abs(nearest - t) <= 0.021:
+            diffs.append(abs(yaw_rate - recorded[nearest]))
+    assert len(diffs) > 300
+    assert np.median(diffs) < 0.02
+    modes = [m.data for _, _, m in messages(recorder_bag, ["/live/mode"])]
+    recorded_modes = [m.data for _, _, m in messages(out / "bag", ["/vpc/mode"])]
+    assert [m for m in modes if m != "hold_no_state"][:3] == [
+        m for m in recorded_modes if m != "hold_no_state"
+    ][:3]
+
+
+def stamp_key(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9

@@ -15,6 +15,8 @@ sensor:
   mode: virtual                      # the paper's virtual point on the full sphere
   rate_hz: 25.0
   feature_noise_deg: 0.1
+  camera:                            # rendered for the image pipeline: the paper's camera
+    mount_azimuth_deg: 135.0         # (back-right, fig. 1a), where the spiral keeps the object
 mocap:
   rate_hz: 100.0
   position_noise_m: 0.001
