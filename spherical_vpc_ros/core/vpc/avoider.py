@@ -264,7 +264,11 @@ class VpcAvoider:
                 self.mode = Mode.HOLD
                 self._hold_target = self._lost_target(state, events)
             elif self.mode is Mode.HOLD and lost_for > a.lost_feature_timeout_s + a.max_hold_s:
-                return self._stop(state, events, "stopped_hold_timeout")  # no endless hover
+                # No endless hover; after an object passed out of a limited view, the
+                # flight on past it ends here.
+                passed = self._hold_target is not None and self._hold_target.forward_speed > 0
+                reason = "stopped_passed_out_of_view" if passed else "stopped_hold_timeout"
+                return self._stop(state, events, reason)
         if state.time_s - self._engaged_at >= a.max_avoid_time_s:
             return self._stop(state, events, "stopped_timeout")
         if self.mode is Mode.HOLD:
@@ -330,17 +334,17 @@ class VpcAvoider:
         self._side_judged = True
         # With a limited view (a forward camera) the other side lies across the nose: the
         # switch would turn through the object; letting it pass (_let_pass) does better.
-        limited_view = self._view is not None and not self._view.full_circle
-        if (
-            verdict
-            and self.settings.avoidance.switch_side_on_constant_bearing
-            and not limited_view
-        ):
+        switch = self.settings.avoidance.switch_side_on_constant_bearing
+        if verdict and switch and not self._limited_view():
             self.reference[4] = -self.reference[4]
             if self._view is not None:
                 self.reference[3:5] = self._view.clip(*self.reference[3:5])
             self.counters.side_switches += 1
             events.append("side_switched")
+
+    def _limited_view(self) -> bool:
+        """Does this engagement fly in a view limited in azimuth (e.g. a forward camera)?"""
+        return self._view is not None and not self._view.full_circle
 
     def _lost_target(self, state: AircraftState, events: list[str]) -> FlightCondition:
         """What HOLD flies. A feature lost inside the view (missed detections): stop, hold
@@ -431,9 +435,9 @@ class VpcAvoider:
         if self._view is not None:
             self.solver.set_feature_bounds(None, None)
             self._view = None
+        self.counters.stops += 1
         self.mode = Mode.RESUME
         self._stopped_at = state.time_s
-        self.counters.stops += 1
         output = self._cruise_output(state, events)
         if result is not None:  # keep the J_OPT that triggered the stop in the record
             output = AvoiderOutput(**{**output.__dict__, "cost": result.cost, "solve": result})
