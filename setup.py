@@ -36,6 +36,9 @@ setup(
             f"svpc_container = {PACKAGE}.nodes.container:main",
             f"svpc_launch = {PACKAGE}.nodes.launcher:main",
             f"svpc_sim = {PACKAGE}.sim.cli:main",
+            f"svpc_replay = {PACKAGE}.bag.replay:main",
+            f"svpc_play = {PACKAGE}.bag.play:main",
+            f"svpc_reindex = {PACKAGE}.bag.reindex:main",
         ],
     },
 )
