@@ -37,7 +37,7 @@ setup(
             f"svpc_launch = {PACKAGE}.nodes.launcher:main",
             f"svpc_sim = {PACKAGE}.sim.cli:main",
             f"svpc_replay = {PACKAGE}.bag.replay:main",
-            f"svpc_play = {PACKAGE}.bag.play:main",
+            f"svpc_play = {PACKAGE}.nodes.bag_player:main",
             f"svpc_reindex = {PACKAGE}.bag.reindex:main",
         ],
     },

@@ -7,7 +7,9 @@ frame are the conical angles of §III-B (eqs. 6–8) that the controller regulat
 
 from __future__ import annotations
 
+import bisect
 import math
+from collections import deque
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -51,3 +53,26 @@ def level_features_to_pixel(
 ) -> Projection:
     """De-rotated features (n, 2) → pixels, with validity (for rendering in the simulator)."""
     return camera.project_body(rerotate(features_level, roll, pitch))
+
+
+class AttitudeHistory:
+    """The last ``size`` (t, roll, pitch) samples, to de-rotate an image by the attitude
+    nearest its stamp. Time going backwards (a bag restarted) starts the history over."""
+
+    def __init__(self, size: int = 400) -> None:
+        self._samples: deque[tuple[float, float, float]] = deque(maxlen=size)
+
+    def add(self, time_s: float, roll: float, pitch: float) -> None:
+        """Append one sample."""
+        if self._samples and time_s <= self._samples[-1][0]:
+            self._samples.clear()
+        self._samples.append((time_s, roll, pitch))
+
+    def nearest(self, time_s: float) -> tuple[float, float, float] | None:
+        """The sample nearest ``time_s`` in time, or None when there is none."""
+        if not self._samples:
+            return None
+        times = [s[0] for s in self._samples]
+        i = bisect.bisect_left(times, time_s)
+        candidates = [self._samples[j] for j in (i - 1, i) if 0 <= j < len(times)]
+        return min(candidates, key=lambda s: abs(s[0] - time_s))

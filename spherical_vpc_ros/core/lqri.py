@@ -21,6 +21,7 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from spherical_vpc_ros.core.errors import ConfigError
+from spherical_vpc_ros.core.state import AircraftState
 from spherical_vpc_ros.core.types import FloatArray
 from spherical_vpc_ros.core.vehicle import DEFAULT_GRAVITY_MPS2, DEFAULT_MASS_KG
 
@@ -134,3 +135,56 @@ def tilt_compensated_thrust(
     """Feed-forward of §II-C: keep the vertical thrust component at u_T while tilted."""
     factor = 1.0 / max(math.cos(roll) * math.cos(pitch), 1.0 / max_factor)
     return thrust_n * factor
+
+
+@dataclass(frozen=True)
+class AutopilotCommand:
+    """û = [u_T, u_ω, u_θ, u_φ] for the autopilot, and how it was made."""
+
+    thrust_n: float
+    yaw_rate_frd: float
+    pitch: float
+    roll: float
+    held: bool = False  # inputs stale or not finite: level hover
+    clamped: int = 0  # limits applied (yaw rate, thrust)
+
+
+def autopilot_command(
+    controller: LateralController,
+    time_s: float,
+    setpoint: tuple[float, float, float],
+    state: AircraftState | None,
+    thrust: tuple[float, float] | None,
+    *,
+    hover_thrust_n: float,
+    max_thrust_n: float,
+    max_yaw_rate: float,
+    input_timeout_s: float,
+) -> AutopilotCommand:
+    """One ``lateral_controller`` step: the VPC setpoint (forward m/s, lateral m/s FRD, yaw
+    rate rad/s FRD) at ``time_s`` with the latest state and (stamp, thrust N) → û.
+
+    Stale or missing inputs (older than ``input_timeout_s``) or a non-finite setpoint give the
+    level hover; the yaw rate and the tilt-compensated thrust are clamped to their limits.
+    """
+    forward, lateral_frd, yaw_rate_frd = setpoint
+    if (
+        state is None
+        or thrust is None
+        or abs(time_s - state.time_s) > input_timeout_s
+        or abs(time_s - thrust[0]) > input_timeout_s
+        or not all(math.isfinite(v) for v in setpoint)
+    ):
+        return AutopilotCommand(hover_thrust_n, 0.0, 0.0, 0.0, held=True)
+    clamped = 0
+    if abs(yaw_rate_frd) > max_yaw_rate:
+        clamped += 1
+        yaw_rate_frd = max(-max_yaw_rate, min(max_yaw_rate, yaw_rate_frd))
+    pitch, roll = controller.step(state.v_forward, state.v_lateral, forward, lateral_frd)
+    total = tilt_compensated_thrust(thrust[1], state.roll, state.pitch)
+    if total > max_thrust_n:
+        clamped += 1
+        total = max_thrust_n
+    if not all(math.isfinite(v) for v in (total, pitch, roll)):  # defensive
+        return AutopilotCommand(hover_thrust_n, 0.0, 0.0, 0.0, held=True, clamped=clamped)
+    return AutopilotCommand(total, yaw_rate_frd, pitch, roll, clamped=clamped)

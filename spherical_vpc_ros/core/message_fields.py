@@ -7,10 +7,11 @@ module importing any message package.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
+from spherical_vpc_ros.core.camera import CameraModel, DistortionModel
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.frames import enu_to_ned, euler_ned_from_enu_quaternion, flu_to_frd
 from spherical_vpc_ros.core.sphere import bearing_to_features
@@ -51,3 +52,75 @@ def state_from_odometry_fields(msg: Any) -> AircraftState:
         v_down=float(v_frd[2]),
         yaw_rate=-float(msg.twist.twist.angular.z),
     )
+
+
+# ---------------------------------------------------------------- images, cameras, poses
+_IMAGE_LAYOUT = {
+    "mono8": (np.uint8, 1),
+    "mono16": (np.uint16, 1),
+    "bgr8": (np.uint8, 3),
+    "rgb8": (np.uint8, 3),
+    "32FC1": (np.float32, 1),
+}
+
+
+def image_to_array(msg: Any) -> np.ndarray:
+    """sensor_msgs/Image → numpy view (rows, cols[, channels]); honours ``step`` padding.
+
+    Raises :class:`ValueError` for an unsupported encoding or inconsistent sizes.
+    """
+    if msg.encoding not in _IMAGE_LAYOUT:
+        raise ValueError(f"unsupported encoding {msg.encoding!r}")
+    dtype, channels = _IMAGE_LAYOUT[msg.encoding]
+    itemsize = np.dtype(dtype).itemsize
+    row_bytes = msg.width * channels * itemsize
+    if (
+        msg.height == 0
+        or msg.width == 0
+        or msg.step < row_bytes
+        or len(msg.data) < msg.step * msg.height
+    ):
+        raise ValueError(
+            f"image {msg.width}×{msg.height} step {msg.step} inconsistent with "
+            f"{len(msg.data)} bytes"
+        )
+    buffer = np.frombuffer(msg.data, dtype=np.uint8)  # a view: array.array, bytes or ndarray
+    rows = buffer[: msg.step * msg.height].reshape(msg.height, msg.step)[:, :row_bytes]
+    array = rows.view(dtype)
+    if msg.is_bigendian != (np.little_endian is False) and itemsize > 1:
+        array = array.byteswap()
+    return (
+        array.reshape(msg.height, msg.width, channels)
+        if channels > 1
+        else array.reshape(msg.height, msg.width)
+    )
+
+
+def camera_from_info(info: Any, R_body_cam: np.ndarray) -> CameraModel:
+    """sensor_msgs/CameraInfo + mount rotation → CameraModel (raises GeometryError)."""
+    model = cast(DistortionModel, info.distortion_model or "plumb_bob")  # validated there
+    return CameraModel(
+        int(info.width),
+        int(info.height),
+        np.array(info.k, dtype=float),
+        np.array(info.d, dtype=float),
+        model,
+        R_body_cam,
+    )
+
+
+def roll_pitch_from_imu(msg: Any) -> tuple[float, float]:
+    """Roll and pitch (NED/FRD, rad) from a REP-103 sensor_msgs/Imu orientation."""
+    q = msg.orientation
+    roll, pitch, _ = euler_ned_from_enu_quaternion([q.x, q.y, q.z, q.w])
+    return roll, pitch
+
+
+def pose_to_mocap(msg: Any) -> tuple[float, np.ndarray, float, float, float]:
+    """PoseStamped (ENU/FLU) → (t, position NED, yaw, roll, pitch); raises GeometryError."""
+    p, q = msg.pose.position, msg.pose.orientation
+    position = enu_to_ned([p.x, p.y, p.z])
+    if not np.all(np.isfinite(position)):
+        raise GeometryError("pose position contains NaN or inf")
+    roll, pitch, yaw = euler_ned_from_enu_quaternion([q.x, q.y, q.z, q.w])
+    return stamp_seconds(msg.header.stamp), position, yaw, roll, pitch

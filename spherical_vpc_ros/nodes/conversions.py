@@ -8,7 +8,7 @@ conversion goes through :mod:`spherical_vpc_ros.core.frames`.
 from __future__ import annotations
 
 import math
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
@@ -17,19 +17,28 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Image, Imu, JointState
 
 from spherical_vpc_ros.bag.typestore import jazzy_typestore
-from spherical_vpc_ros.core.camera import CameraModel, DistortionModel
-from spherical_vpc_ros.core.errors import GeometryError
+from spherical_vpc_ros.core.camera import CameraModel
 from spherical_vpc_ros.core.frames import (
     enu_quaternion_from_euler_ned,
-    enu_to_ned,
-    euler_ned_from_enu_quaternion,
     frd_to_flu,
     ned_to_enu,
+)
+from spherical_vpc_ros.core.message_fields import (  # ROS-free field readers, re-exported
+    camera_from_info as camera_from_info,
 )
 from spherical_vpc_ros.core.message_fields import (
     feature_from_vector,
     stamp_seconds,
     state_from_odometry_fields,
+)
+from spherical_vpc_ros.core.message_fields import (
+    image_to_array as image_to_array,
+)
+from spherical_vpc_ros.core.message_fields import (
+    pose_to_mocap as pose_to_mocap,
+)
+from spherical_vpc_ros.core.message_fields import (
+    roll_pitch_from_imu as roll_pitch_from_imu,
 )
 from spherical_vpc_ros.core.sphere import features_to_bearing
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
@@ -120,47 +129,6 @@ def finite(*values: float) -> bool:
 
 
 # ---------------------------------------------------------------- images and cameras
-_IMAGE_LAYOUT = {
-    "mono8": (np.uint8, 1),
-    "mono16": (np.uint16, 1),
-    "bgr8": (np.uint8, 3),
-    "rgb8": (np.uint8, 3),
-    "32FC1": (np.float32, 1),
-}
-
-
-def image_to_array(msg: Image) -> np.ndarray:
-    """sensor_msgs/Image → numpy view (rows, cols[, channels]); honours ``step`` padding.
-
-    Raises :class:`ValueError` for an unsupported encoding or inconsistent sizes.
-    """
-    if msg.encoding not in _IMAGE_LAYOUT:
-        raise ValueError(f"unsupported encoding {msg.encoding!r}")
-    dtype, channels = _IMAGE_LAYOUT[msg.encoding]
-    itemsize = np.dtype(dtype).itemsize
-    row_bytes = msg.width * channels * itemsize
-    if (
-        msg.height == 0
-        or msg.width == 0
-        or msg.step < row_bytes
-        or len(msg.data) < msg.step * msg.height
-    ):
-        raise ValueError(
-            f"image {msg.width}×{msg.height} step {msg.step} inconsistent with "
-            f"{len(msg.data)} bytes"
-        )
-    buffer = np.frombuffer(msg.data, dtype=np.uint8)  # a view: array.array, bytes or ndarray
-    rows = buffer[: msg.step * msg.height].reshape(msg.height, msg.step)[:, :row_bytes]
-    array = rows.view(dtype)
-    if msg.is_bigendian != (np.little_endian is False) and itemsize > 1:
-        array = array.byteswap()
-    return (
-        array.reshape(msg.height, msg.width, channels)
-        if channels > 1
-        else array.reshape(msg.height, msg.width)
-    )
-
-
 def image_from_cdr(serialized: bytes) -> Any:
     """A serialized sensor_msgs/Image (CDR, what a ``raw=True`` subscription delivers) →
     an object with the Image fields whose ``data`` is a numpy view of the pixels.
@@ -193,19 +161,6 @@ def array_to_image(array: np.ndarray, encoding: str, stamp: TimeMsg, frame_id: s
     return msg
 
 
-def camera_from_info(info: CameraInfo, R_body_cam: np.ndarray) -> CameraModel:
-    """sensor_msgs/CameraInfo + mount rotation → CameraModel (raises GeometryError)."""
-    model = cast(DistortionModel, info.distortion_model or "plumb_bob")  # validated there
-    return CameraModel(
-        int(info.width),
-        int(info.height),
-        np.array(info.k, dtype=float),
-        np.array(info.d, dtype=float),
-        model,
-        R_body_cam,
-    )
-
-
 def camera_info_from_model(camera: CameraModel, stamp: TimeMsg, frame_id: str) -> CameraInfo:
     """CameraModel → sensor_msgs/CameraInfo (rectification identity, P = [K | 0])."""
     info = CameraInfo()
@@ -219,13 +174,6 @@ def camera_info_from_model(camera: CameraModel, stamp: TimeMsg, frame_id: str) -
     P[:, :3] = camera.K
     info.p = [float(v) for v in P.ravel()]
     return info
-
-
-def roll_pitch_from_imu(msg: Imu) -> tuple[float, float]:
-    """Roll and pitch (NED/FRD, rad) from a REP-103 sensor_msgs/Imu orientation."""
-    q = msg.orientation
-    roll, pitch, _ = euler_ned_from_enu_quaternion([q.x, q.y, q.z, q.w])
-    return roll, pitch
 
 
 def imu_from_attitude(roll: float, pitch: float, yaw: float, stamp: TimeMsg, frame_id: str) -> Imu:
@@ -242,16 +190,6 @@ def imu_from_attitude(roll: float, pitch: float, yaw: float, stamp: TimeMsg, fra
     msg.angular_velocity_covariance[0] = -1.0
     msg.linear_acceleration_covariance[0] = -1.0
     return msg
-
-
-def pose_to_mocap(msg: PoseStamped) -> tuple[float, np.ndarray, float, float, float]:
-    """PoseStamped (ENU/FLU) → (t, position NED, yaw, roll, pitch); raises GeometryError."""
-    p, q = msg.pose.position, msg.pose.orientation
-    position = enu_to_ned([p.x, p.y, p.z])
-    if not np.all(np.isfinite(position)):
-        raise GeometryError("pose position contains NaN or inf")
-    roll, pitch, yaw = euler_ned_from_enu_quaternion([q.x, q.y, q.z, q.w])
-    return stamp_to_seconds(msg.header.stamp), position, yaw, roll, pitch
 
 
 def mocap_to_pose(

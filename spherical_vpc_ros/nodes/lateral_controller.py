@@ -24,7 +24,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from spherical_vpc_ros.core.errors import GeometryError
-from spherical_vpc_ros.core.lqri import LateralController, LqriSettings, tilt_compensated_thrust
+from spherical_vpc_ros.core.lqri import LateralController, LqriSettings, autopilot_command
 from spherical_vpc_ros.core.state import AircraftState
 from spherical_vpc_ros.core.vehicle import DEFAULT_GRAVITY_MPS2, DEFAULT_MASS_KG, hover_thrust_n
 from spherical_vpc_ros.nodes.common import (
@@ -37,7 +37,6 @@ from spherical_vpc_ros.nodes.common import (
 )
 from spherical_vpc_ros.nodes.conversions import (
     command_to_joint_state,
-    finite,
     stamp_to_seconds,
     state_from_odometry,
 )
@@ -142,39 +141,29 @@ class LateralControllerNode(Node):
 
     def _on_setpoint(self, msg: TwistStamped) -> None:
         self.counters["setpoints"] += 1
-        t = stamp_to_seconds(msg.header.stamp)
-        forward, lateral_frd = msg.twist.linear.x, -msg.twist.linear.y
-        yaw_rate_frd = -msg.twist.angular.z
-        timeout = float(self._options["input_timeout_s"])
-        state, thrust = self._state, self._thrust
-        hover = self._hover_thrust()
-        if (
-            state is None
-            or thrust is None
-            or abs(t - state.time_s) > timeout
-            or abs(t - thrust[0]) > timeout
-            or not finite(forward, lateral_frd, yaw_rate_frd)
-        ):
-            self.counters["held"] += 1
-            self._command.publish(command_to_joint_state(hover, 0.0, 0.0, 0.0, msg.header.stamp))
-            return
-        limit = float(self._options["max_yaw_rate_radps"])
-        if abs(yaw_rate_frd) > limit:
-            self.counters["clamped"] += 1
-            yaw_rate_frd = max(-limit, min(limit, yaw_rate_frd))
-        pitch, roll = self.controller.step(state.v_forward, state.v_lateral, forward, lateral_frd)
-        total = tilt_compensated_thrust(thrust[1], state.roll, state.pitch)
-        if total > self._max_thrust():
-            self.counters["clamped"] += 1
-            total = self._max_thrust()
-        if not finite(total, pitch, roll):  # defensive: the clamps above keep it finite
-            self.counters["held"] += 1
-            self._command.publish(command_to_joint_state(hover, 0.0, 0.0, 0.0, msg.header.stamp))
-            return
-        self._command.publish(
-            command_to_joint_state(total, yaw_rate_frd, pitch, roll, msg.header.stamp)
+        setpoint = (msg.twist.linear.x, -msg.twist.linear.y, -msg.twist.angular.z)  # → FRD
+        command = autopilot_command(
+            self.controller,
+            stamp_to_seconds(msg.header.stamp),
+            setpoint,
+            self._state,
+            self._thrust,
+            hover_thrust_n=self._hover_thrust(),
+            max_thrust_n=self._max_thrust(),
+            max_yaw_rate=float(self._options["max_yaw_rate_radps"]),
+            input_timeout_s=float(self._options["input_timeout_s"]),
         )
-        self.counters["commands"] += 1
+        self.counters["clamped"] += command.clamped
+        self.counters["held" if command.held else "commands"] += 1
+        self._command.publish(
+            command_to_joint_state(
+                command.thrust_n,
+                command.yaw_rate_frd,
+                command.pitch,
+                command.roll,
+                msg.header.stamp,
+            )
+        )
 
     def _publish_diagnostics(self) -> None:
         bad = self.counters["held"] + self.counters["rejected"] + self.counters["callback_errors"]

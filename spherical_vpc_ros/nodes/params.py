@@ -23,6 +23,10 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from spherical_vpc_ros.core.parameter_values import (  # ROS-free, re-exported
+    dataclass_from_values as dataclass_from_values,
+)
+
 
 @dataclass(frozen=True)
 class ParamSpec:
@@ -154,19 +158,6 @@ def dataclass_specs(
             ParamSpec(name, getattr(instance, f.name), text, unit, lo, hi, name in read_only)
         )
     return specs
-
-
-def dataclass_from_values(cls: type, values: dict[str, Any], *, prefix: str = "") -> Any:
-    """Build a settings dataclass from parameter values (validation is the class's own)."""
-    from dataclasses import fields
-
-    kwargs = {}
-    for f in fields(cls):
-        key = f"{prefix}{f.name}"
-        if key in values:
-            value = values[key]
-            kwargs[f.name] = tuple(value) if isinstance(value, list) else value
-    return cls(**kwargs)
 
 
 def validator_for(cls: type, *, prefix: str = "") -> Callable[[dict[str, Any]], str | None]:

@@ -17,11 +17,9 @@ topics, mounted by ``mount.*``.
 
 from __future__ import annotations
 
-import bisect
 import functools
 import math
 import sys
-from collections import deque
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -30,7 +28,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Imu
 
 from spherical_vpc_ros.core.camera import CameraModel, mount_rotation
-from spherical_vpc_ros.core.derotation import pixel_to_level_features
+from spherical_vpc_ros.core.derotation import AttitudeHistory, pixel_to_level_features
 from spherical_vpc_ros.core.errors import ConfigError, GeometryError
 from spherical_vpc_ros.core.state import FeatureMeasurement
 from spherical_vpc_ros.nodes.common import (
@@ -111,7 +109,7 @@ class SphereProjectorNode(Node):
         install_validator(self, SPECS, _validate, self._apply)
         self._inputs = [CameraInput(name, None) for name in self._values["cameras"]]
         self._set_mounts(self._values)
-        self._attitude: deque[tuple[float, float, float]] = deque(maxlen=400)
+        self._attitude = AttitudeHistory()
         self.counters = {
             "detections": 0,
             "published": 0,
@@ -172,18 +170,7 @@ class SphereProjectorNode(Node):
         except GeometryError:
             self.counters["imu_rejected"] += 1
             return
-        t = stamp_to_seconds(msg.header.stamp)
-        if self._attitude and t <= self._attitude[-1][0]:
-            self._attitude.clear()  # time went backwards (bag restart): start over
-        self._attitude.append((t, roll, pitch))
-
-    def _nearest_attitude(self, t: float) -> tuple[float, float, float] | None:
-        if not self._attitude:
-            return None
-        times = [a[0] for a in self._attitude]
-        i = bisect.bisect_left(times, t)
-        candidates = [self._attitude[j] for j in (i - 1, i) if 0 <= j < len(times)]
-        return min(candidates, key=lambda a: abs(a[0] - t))
+        self._attitude.add(stamp_to_seconds(msg.header.stamp), roll, pitch)
 
     def _on_detection(self, source: CameraInput, msg: PointStamped) -> None:
         self.counters["detections"] += 1
@@ -191,7 +178,7 @@ class SphereProjectorNode(Node):
             self.counters["no_camera_info"] += 1
             return
         t = stamp_to_seconds(msg.header.stamp)
-        attitude = self._nearest_attitude(t)
+        attitude = self._attitude.nearest(t)
         if attitude is None:
             self.counters["no_attitude"] += 1
             return
