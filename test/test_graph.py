@@ -258,3 +258,90 @@ def test_the_player_drives_a_live_avoider_like_the_recording(demo_run, tmp_path)
 
 def stamp_key(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _pipeline(bag, out, *args):
+    command = [sys.executable, "-m", "spherical_vpc_ros.bag.replay", "pipeline", str(bag)]
+    result = subprocess.run(
+        [*command, "--out", str(out), *args], capture_output=True, text=True, timeout=300
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    return result.stdout
+
+
+def test_pipeline_replay_reproduces_the_recorded_stages(demo_run, tmp_path):
+    """Detector → projector → estimator over the recorded raw inputs, without DDS, agree
+    with what the live nodes published (same cores; the estimator's command inputs arrive
+    a little differently over DDS)."""
+    out, _, _ = demo_run
+    printed = _pipeline(
+        out / "bag",
+        tmp_path / "pipe",
+        "--params",
+        str(out / "params" / "sphere_projector.scenario.yaml"),
+    )
+    diffs = {
+        line.split()[1].rstrip(":"): dict(item.split("=") for item in line.split()[2:])
+        for line in printed.splitlines()
+        if line.startswith("diff ")
+    }
+    assert float(diffs["detection"]["matched"]) >= 0.9 * float(diffs["detection"]["recorded"])
+    assert float(diffs["detection"]["median_px"]) < 1e-6  # the same detector, bit for bit
+    assert float(diffs["feature"]["median_deg"]) < 0.05
+    assert float(diffs["state"]["median_m"]) < 0.002
+    counts = topic_counts(tmp_path / "pipe")
+    assert counts["/state"][1] == topic_counts(out / "bag")["/mocap/pose"][1]
+    assert counts["/vpc/setpoint"][1] > 300 and counts["/autopilot/command"][1] > 300
+
+
+def test_pipeline_replay_runs_a_foreign_bag_deterministically(demo_run, tmp_path):
+    """A bag as an aircraft would record it: camera, IMU and pose only, under driver and
+    MAVROS names, no simulator topics, no /clock."""
+    from rosbags.rosbag2 import Reader
+
+    from spherical_vpc_ros.bag.writer import BagWriter
+
+    out, _, _ = demo_run
+    names = {
+        "/camera/image": "/cam0/image_raw",
+        "/camera/camera_info": "/cam0/camera_info",
+        "/imu": "/mavros/imu/data",
+        "/mocap/pose": "/mavros/local_position/pose",
+    }
+    foreign = tmp_path / "flight"
+    writer = BagWriter(foreign)
+    with Reader(out / "bag") as reader:
+        connections = [c for c in reader.connections if c.topic in names]
+        for c in connections:
+            writer.add_topic(names[c.topic], c.msgtype)
+        for c, t, raw in reader.messages(connections=connections):
+            writer.write(names[c.topic], t, raw)
+    writer.close()
+    remaps = [
+        "--remap",
+        "image:=/cam0/image_raw",
+        "camera_info:=/cam0/camera_info",
+        "imu:=/mavros/imu/data",
+        "mocap/pose:=/mavros/local_position/pose",
+    ]
+    mount = ["--params", str(out / "params" / "sphere_projector.scenario.yaml")]
+    _pipeline(foreign, tmp_path / "a", *remaps, *mount)
+    _pipeline(foreign, tmp_path / "b", *remaps, *mount)
+    first = {
+        t: [m for _, _, m in messages(tmp_path / "a", [t])] for t in topic_counts(tmp_path / "a")
+    }
+    counts = {t: len(v) for t, v in first.items()}
+    assert counts["/state"] == topic_counts(foreign)["/mavros/local_position/pose"][1]
+    assert counts["/camera/detection"] > 10 and counts["/camera/feature"] > 10
+    assert counts["/vpc/setpoint"] > 300
+    for topic in ("/camera/feature", "/state", "/vpc/setpoint", "/autopilot/command"):
+        again = [m for _, _, m in messages(tmp_path / "b", [topic])]
+        assert repr(again) == repr(first[topic]), topic  # deterministic, field for field
+    # Without the remaps it says what to map, instead of running on nothing.
+    failed = subprocess.run(
+        [sys.executable, "-m", "spherical_vpc_ros.bag.replay", "pipeline", str(foreign),
+         "--out", str(tmp_path / "c")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert failed.returncode == 2 and "--remap image:=TOPIC" in failed.stdout
+    assert "/cam0/image_raw" in failed.stdout

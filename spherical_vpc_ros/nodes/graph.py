@@ -77,6 +77,22 @@ def graph_nodes(
     vpc_file = scenario_vpc_parameters(  # with the camera's coverage (24a) filled in
         avoider_settings(scenario), work_dir / "params" / "vpc_avoider.scenario.yaml"
     )
+    camera = scenario.sensor.rig[0]
+    projector_file = work_dir / "params" / "sphere_projector.scenario.yaml"
+    projector_file.write_text(
+        yaml.safe_dump(
+            {
+                "sphere_projector": {
+                    "ros__parameters": {
+                        "mount": {
+                            "azimuth": camera.mount_azimuth,
+                            "elevation": camera.mount_elevation,
+                        }
+                    }
+                }
+            }
+        )
+    )
     substitutions = {
         "{feature_topic}": FEATURE_TOPICS[scenario.sensor.mode],
         "{scenario_vpc_params}": str(vpc_file),
@@ -101,11 +117,7 @@ def graph_nodes(
                 "min_mocap_subscribers": 2 if bag_dir is not None else 1,
             }
         if entry["name"] == "sphere_projector":  # the mount of the camera the sim renders
-            camera = scenario.sensor.rig[0]
-            overrides = {
-                "mount.azimuth": camera.mount_azimuth,
-                "mount.elevation": camera.mount_elevation,
-            }
+            params = (*params, projector_file)
         if entry["name"] == "bag_recorder":
             typed = [f"{topic}:{msgtype}" for topic, msgtype in entry["topics"].items()]
             overrides = {
