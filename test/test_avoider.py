@@ -442,10 +442,10 @@ def _forward_view_avoider(**avoidance) -> VpcAvoider:
 
 def test_with_a_forward_view_s_star_and_the_prediction_stay_in_view():
     def fly(avoider: VpcAvoider) -> tuple[object, float]:
-        t, out = _engage(avoider, 80.0, 30.0)
+        t, out = _engage(avoider, 80.0, 21.0)
         worst = 0.0
-        for _ in range(25):
-            out = avoider.step(_state(t), _feature(t, 80.0, 30.0))
+        for _ in range(25):  # turning at 0.8 rad/s: the object swings out towards the edge
+            out = avoider.step(_state(t, yaw_rate=-0.8), _feature(t, 80.0, 21.0))
             assert out.solve is not None and out.solve.ok
             worst = max(worst, float(np.max(np.abs(out.solve.states[1:, 4]))))
             t += 0.04
@@ -453,7 +453,7 @@ def test_with_a_forward_view_s_star_and_the_prediction_stay_in_view():
 
     free, free_worst = fly(VpcAvoider(VpcSettings()))
     assert math.degrees(free.reference[4]) == pytest.approx(110.0)  # the paper's γ*
-    assert free_worst > 40.0  # the plan turns the object out of a forward camera's view
+    assert free_worst > 38.5  # the plan takes the object out of a forward camera's view
     viewed, viewed_worst = fly(_forward_view_avoider())
     assert math.degrees(viewed.reference[4]) == pytest.approx(37.0)  # the box's edge
     assert math.degrees(viewed.reference[3]) == pytest.approx(80.0)
@@ -487,3 +487,18 @@ def test_a_feature_lost_inside_the_view_still_holds_as_in_the_paper():
 def test_coverage_settings_are_validated():
     with pytest.raises(ConfigError):
         VpcSettings().with_overrides(avoidance={"coverage_deg": [70.0, 110.0, -37.0]})
+
+
+def test_a_view_that_leaves_no_escape_is_given_up_for_the_escape():
+    """The object already at the corner of a forward camera's view, on a collision course:
+    s* inside the view would be where it is (no avoidance at all), so s* is the unclipped
+    one and the object is let go out of view."""
+    avoider = _forward_view_avoider()
+    _, out = _engage(avoider, 120.0, -36.0)
+    assert avoider.counters.view_given_up == 1
+    assert math.degrees(out.reference[4]) == pytest.approx(-110.0)  # the paper's, not −37°
+    assert math.degrees(out.reference[3]) == pytest.approx(105.0)  # σ₀ − 15°, not 110°
+    inside = _forward_view_avoider()
+    _, out = _engage(inside, 80.0, 5.0)
+    assert inside.counters.view_given_up == 0
+    assert math.degrees(out.reference[4]) == pytest.approx(37.0)

@@ -171,7 +171,8 @@ def test_sphere_projector_inputs(nodes, values, sec, nsec):
     info.distortion_model = "plumb_bob"
     info.k = [values[0], 0.0, values[1], 0.0, values[2], values[3], 0.0, 0.0, 1.0]
     info.d = [values[4], values[5], 0.0, 0.0, values[6]]
-    node._on_info(info)
+    camera = node._inputs[0]  # the node's one (unnamed) camera
+    node._on_info(camera, info)
     imu = Imu()
     _stamp(imu, sec, nsec)
     o = imu.orientation
@@ -180,6 +181,6 @@ def test_sphere_projector_inputs(nodes, values, sec, nsec):
     detection = PointStamped()
     _stamp(detection, sec, nsec)
     detection.point.x, detection.point.y, detection.point.z = values[11:14]
-    node._on_detection(detection)
+    node._on_detection(camera, detection)
     assert node.counters["callback_errors"] == 0
     assert all(_finite_fields(m) for m in out.messages)

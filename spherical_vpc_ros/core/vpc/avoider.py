@@ -53,6 +53,20 @@ VIEW_EDGE = math.radians(6.0)
 VIEW_SLACK = math.radians(3.0)
 
 
+#: Inside a limited view, s* must move the object at least this far away from the nose or
+#: the horizon (rad); a view that allows less (the object already at its edge) is given up.
+MIN_VIEW_ESCAPE = math.radians(15.0)
+
+
+def _turns_away(feature: FeatureMeasurement, reference: tuple[float, float]) -> bool:
+    """Does s* = ``reference`` move the object ≥ MIN_VIEW_ESCAPE away from the nose (|γ|)
+    or from the horizon (|σ − π/2|)?"""
+    sigma_ref, gamma_ref = reference
+    azimuth = abs(float(wrap_to_pi(gamma_ref))) - abs(float(wrap_to_pi(feature.gamma)))
+    vertical = abs(sigma_ref - math.pi / 2) - abs(feature.sigma - math.pi / 2)
+    return max(azimuth, vertical) >= MIN_VIEW_ESCAPE
+
+
 class Mode(str, Enum):
     """Avoider modes (published as their lower-case names)."""
 
@@ -108,6 +122,7 @@ class AvoiderCounters:
     altitude_guarded: int = 0  # control steps with the VPC thrust replaced at an envelope edge
     side_switches: int = 0  # γ* moved to the other side: the object held a constant bearing
     passed_ignored: int = 0  # engage windows not engaged: the object is being left behind
+    view_given_up: int = 0  # engagements whose view left no escape (flown unconstrained)
     events: list[tuple[float, str]] = field(default_factory=list)
 
 
@@ -226,8 +241,13 @@ class VpcAvoider:
     def _engage(self, state: AircraftState, feature: FeatureMeasurement) -> None:
         sigma_ref, gamma_ref = choose_references(self.settings.avoidance, self._window, feature)
         self._view = box_for(self._coverage, feature.sigma, feature.gamma)
-        if self._view is not None:  # s* inside the rig's view: never lose it by design
-            sigma_ref, gamma_ref = self._view.clip(sigma_ref, gamma_ref)
+        if self._view is not None:  # s* inside the rig's view: never lose it by design ...
+            in_view = self._view.clip(sigma_ref, gamma_ref)
+            if self.settings.avoidance.reference_mode == "fixed" or _turns_away(feature, in_view):
+                sigma_ref, gamma_ref = in_view
+            else:  # ... unless the view leaves no escape: then escape, and let it go
+                self._view = None
+                self.counters.view_given_up += 1
         self._window.clear()
         self._bearing_watch.restart(state.time_s)
         self._side_judged = False
