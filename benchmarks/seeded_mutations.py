@@ -34,7 +34,94 @@ class Mutation:
     tests: tuple[str, ...]
 
 
+COVERAGE_TESTS = ("test/test_avoider.py", "test/test_camera_rigs_closed_loop.py")
 MUTATIONS = [
+    # Camera coverage (the avoidance-envelope issue, item 2)
+    Mutation(
+        "coverage_s_star_not_clipped",
+        f"{PKG}/core/vpc/avoider.py",
+        "                sigma_ref, gamma_ref = in_view\n",
+        "                pass\n",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "coverage_gamma_bound_dropped",
+        f"{PKG}/core/vpc/avoider.py",
+        "self.solver.set_feature_bounds(sigma_bounds, gamma_bounds)",
+        "self.solver.set_feature_bounds(sigma_bounds, None)",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "coverage_let_pass_off",
+        f"{PKG}/core/vpc/avoider.py",
+        "            self._let_pass(sigma, gamma)",
+        "            pass",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "coverage_lost_at_edge_hovers",
+        f"{PKG}/core/vpc/avoider.py",
+        "if view is not None and last is not None and view.depth(*last) < VIEW_EDGE:",
+        "if False:",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "coverage_view_never_given_up",
+        f"{PKG}/core/vpc/avoider.py",
+        'if self.settings.avoidance.reference_mode == "fixed" or _turns_away(',
+        "if True or _turns_away(",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "coverage_margin_ignored",
+        f"{PKG}/core/coverage.py",
+        "return CoverageBox(s0 - h + margin, s0 + h - margin, g0 - w + margin, g0 + w - margin)",
+        "return CoverageBox(s0 - h, s0 + h, g0 - w, g0 + w)",
+        ("test/test_coverage.py",),
+    ),
+    Mutation(
+        "fisheye_angle_from_z_ratio",
+        f"{PKG}/core/camera.py",
+        "theta = np.arctan2(r, b[:, 2])",
+        "theta = np.arctan(r / np.maximum(np.abs(b[:, 2]), 1e-12))",
+        ("test/test_camera.py",),
+    ),
+    Mutation(
+        "encounter_always_in_view",
+        f"{PKG}/sim/encounters.py",
+        "return float(times[np.argmax(seen)]) if seen.any() else math.inf",
+        "return 0.0",
+        ("test/test_camera_rigs_closed_loop.py",),
+    ),
+    # Bags (the exact-replay issue)
+    Mutation(
+        "replay_tolerance_loose",
+        f"{PKG}/bag/avoider_replay.py",
+        "    if worst <= tolerance:",
+        "    if worst <= tolerance + 1.0:",
+        ("test/test_graph.py::test_exact_replay_reports_a_changed_weight_at_its_first_step",),
+    ),
+    Mutation(
+        "recorder_always_reliable",
+        f"{PKG}/nodes/bag_recorder.py",
+        "reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in profiles)",
+        "reliable = True",
+        ("test/test_bag_recording.py",),
+    ),
+    Mutation(
+        "recorder_latched_by_name_only",
+        f"{PKG}/nodes/bag_recorder.py",
+        "latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in profiles)",
+        "latched = False",
+        ("test/test_bag_recording.py",),
+    ),
+    Mutation(
+        "reindex_no_recovery",
+        f"{PKG}/bag/reindex.py",
+        "        if not scan.complete:\n            _recover(path, scan)",
+        "        if False:\n            _recover(path, scan)",
+        ("test/test_bag_recording.py",),
+    ),
     Mutation(
         "eq9_thrust_sign",
         f"{PKG}/core/vpc/model.py",
