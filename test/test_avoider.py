@@ -502,3 +502,20 @@ def test_a_view_that_leaves_no_escape_is_given_up_for_the_escape():
     _, out = _engage(inside, 80.0, 5.0)
     assert inside.counters.view_given_up == 0
     assert math.degrees(out.reference[4]) == pytest.approx(37.0)
+
+
+def test_the_view_bound_holds_a_feature_pushed_towards_the_edge():
+    """Tracking s* at the edge of a ±30° view while yawing at 0.8 rad/s the wrong way: the
+    cost alone lets the plan overshoot the edge by ~1°; (24a) on the view does not."""
+    avoider = VpcAvoider(
+        VpcSettings().with_overrides(avoidance={"coverage_deg": [70.0, 110.0, -30.0, 30.0]})
+    )
+    t, out = _engage(avoider, 80.0, 10.0)
+    assert math.degrees(out.reference[4]) == pytest.approx(30.0)
+    worst = 0.0
+    for _ in range(25):
+        out = avoider.step(_state(t, yaw_rate=-0.8), _feature(t, 80.0, 27.0))
+        assert out.solve is not None and out.solve.ok
+        worst = max(worst, float(np.max(np.abs(out.solve.states[1:, 4]))))
+        t += 0.04
+    assert math.degrees(worst) <= 30.0 + 1e-6
