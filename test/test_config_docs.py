@@ -7,22 +7,12 @@ from pathlib import Path
 import pytest
 import yaml
 
+from spherical_vpc_ros.core.parameter_values import flatten
 from spherical_vpc_ros.nodes.schemas import node_schemas, readme_with_tables, render_yaml
 from spherical_vpc_ros.nodes.vpc_avoider_schema import settings_from_parameters
 
 REPO = Path(__file__).resolve().parents[1]
 SCHEMAS = node_schemas()
-
-
-def _flatten(tree: dict, prefix: str = "") -> dict:
-    out = {}
-    for key, value in tree.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            out.update(_flatten(value, f"{name}."))
-        else:
-            out[name] = value
-    return out
 
 
 @pytest.mark.parametrize("node", sorted(SCHEMAS))
@@ -31,7 +21,7 @@ def test_parameter_file_is_generated_from_the_schema(node):
     assert path.read_text() == render_yaml(node, SCHEMAS[node]), (
         f"{path} drifted: run python -m spherical_vpc_ros.nodes.schemas config"
     )
-    values = _flatten(yaml.safe_load(path.read_text())[node]["ros__parameters"])
+    values = flatten(yaml.safe_load(path.read_text())[node]["ros__parameters"])
     assert set(values) == {s.name for s in SCHEMAS[node]}
     lines = path.read_text().splitlines()
     for i, line in enumerate(lines):
@@ -42,7 +32,7 @@ def test_parameter_file_is_generated_from_the_schema(node):
 
 def test_shipped_vpc_file_is_valid():
     data = yaml.safe_load((REPO / "config" / "vpc_avoider.yaml").read_text())
-    values = _flatten(data["vpc_avoider"]["ros__parameters"])
+    values = flatten(data["vpc_avoider"]["ros__parameters"])
     settings_from_parameters({k: v for k, v in values.items() if "." in k})
 
 

@@ -26,25 +26,13 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import Writer as McapWriter
 
-from spherical_vpc_ros.bag.writer import LIBRARY, bag_metadata, qos_profile
-
-
-@dataclass
-class _TopicStats:
-    name: str
-    msgtype: str
-    qos: list[dict[str, Any]]
-    type_hash: str
-    count: int = 0
-
-
-@dataclass
-class _FileStats:
-    path: Path
-    start_ns: int | None = None
-    end_ns: int | None = None
-    count: int = 0
-    recovered: bool = False
+from spherical_vpc_ros.bag.writer import (
+    LIBRARY,
+    FileRecord,
+    TopicRecord,
+    bag_metadata,
+    qos_profile,
+)
 
 
 @dataclass
@@ -114,20 +102,21 @@ def reindex(directory: str | Path) -> dict[str, Any]:
     paths = sorted(directory.glob("*.mcap"), key=lambda p: (_file_index(p), p.name))
     if not paths:
         raise FileNotFoundError(f"{directory} holds no .mcap file")
-    topics: dict[str, _TopicStats] = {}
-    files: list[_FileStats] = []
+    topics: dict[str, TopicRecord] = {}
+    files: list[FileRecord] = []
+    recovered: list[str] = []
     for path in paths:
         scan = _scan(path)
-        stats = _FileStats(path)
+        stats = FileRecord(path)
         if not scan.complete:
             _recover(path, scan)
-            stats.recovered = True
+            recovered.append(path.name)
         for channel in scan.channels.values():
             if channel.topic not in topics:
                 schema = scan.schemas.get(channel.schema_id)
                 text = channel.metadata.get("offered_qos_profiles", "")
                 qos = yaml.safe_load(text) if text else None
-                topics[channel.topic] = _TopicStats(
+                topics[channel.topic] = TopicRecord(
                     channel.topic,
                     schema.name if schema is not None else "",
                     qos if isinstance(qos, list) else [qos_profile()],
@@ -147,7 +136,7 @@ def reindex(directory: str | Path) -> dict[str, Any]:
     (directory / "metadata.yaml").write_text(yaml.safe_dump(metadata))
     return {
         "files": len(files),
-        "recovered": [f.path.name for f in files if f.recovered],
+        "recovered": recovered,
         "messages": sum(f.count for f in files),
     }
 

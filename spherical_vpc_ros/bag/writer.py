@@ -12,6 +12,7 @@ recording, so a recorder killed mid-run leaves a bag that lists what it had writ
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
@@ -46,7 +47,9 @@ def qos_profile(
 
 
 @dataclass
-class _Topic:
+class TopicRecord:
+    """A topic of the bag: what metadata.yaml says of it, and its MCAP ids in this file."""
+
     name: str
     msgtype: str
     qos: list[dict[str, Any]]
@@ -57,7 +60,9 @@ class _Topic:
 
 
 @dataclass
-class _File:
+class FileRecord:
+    """One MCAP file of the bag: its message time span and count."""
+
     path: Path
     start_ns: int | None = None
     end_ns: int | None = None
@@ -96,8 +101,8 @@ class BagWriter:
         self._max_size = int(max_bag_size)
         self._max_duration_ns = int(max_bag_duration_s * 1e9)
         self._metadata_period = float(metadata_period_s)
-        self._topics: dict[str, _Topic] = {}
-        self._files: list[_File] = []
+        self._topics: dict[str, TopicRecord] = {}
+        self._files: list[FileRecord] = []
         self._stream: IO[bytes] | None = None
         self._mcap: McapWriter | None = None
         self._last_metadata = time.monotonic()
@@ -120,7 +125,7 @@ class BagWriter:
             return
         if msgtype not in self.typestore.types:
             raise KeyError(f"message type {msgtype} is not in the Jazzy typestore")
-        entry = _Topic(
+        entry = TopicRecord(
             topic,
             msgtype,
             list(qos_profiles) if qos_profiles else [qos_profile()],
@@ -163,7 +168,7 @@ class BagWriter:
         partial.replace(self.path / "metadata.yaml")
 
     # ---------------------------------------------------------------- files
-    def _split_due(self, current: _File, t_ns: int) -> bool:
+    def _split_due(self, current: FileRecord, t_ns: int) -> bool:
         if current.count == 0:
             return False
         if self._max_size and self._stream is not None and self._stream.tell() >= self._max_size:
@@ -180,7 +185,7 @@ class BagWriter:
             self._stream, chunk_size=self._chunk_size, compression=self._compression
         )
         self._mcap.start(profile="ros2", library=LIBRARY)
-        self._files.append(_File(path))
+        self._files.append(FileRecord(path))
         for entry in self._topics.values():
             self._register(entry)
 
@@ -195,7 +200,7 @@ class BagWriter:
         self._open_file()
         self.write_metadata()
 
-    def _register(self, entry: _Topic) -> None:
+    def _register(self, entry: TopicRecord) -> None:
         assert self._mcap is not None
         text, _ = self.typestore.generate_msgdef(entry.msgtype, ros_version=2)
         entry.schema_id = self._mcap.register_schema(entry.msgtype, "ros2msg", text.encode())
@@ -210,9 +215,10 @@ class BagWriter:
         )
 
 
-def bag_metadata(directory: Path, files: list[Any], topics: Any) -> dict[str, Any]:
-    """rosbag2's metadata.yaml content for ``files`` (path, start_ns, end_ns, count) and
-    ``topics`` (name, msgtype, qos, type_hash, count)."""
+def bag_metadata(
+    directory: Path, files: list[FileRecord], topics: Iterable[TopicRecord]
+) -> dict[str, Any]:
+    """rosbag2's metadata.yaml content for ``files`` and ``topics``."""
     starts = [f.start_ns for f in files if f.start_ns is not None]
     ends = [f.end_ns for f in files if f.end_ns is not None]
     start = min(starts) if starts else 0
