@@ -268,17 +268,15 @@ def _resolve_inputs(bag: Path, remaps: dict[str, str]) -> dict[str, str]:
     if unknown:
         raise ConfigError(f"unknown input names {sorted(unknown)}; the nodes' are {list(INPUTS)}")
     present = topic_counts(bag)
+    wanted = [name for name in INPUTS if name != "odometry"]
+    if "odometry" in remaps:  # an Odometry source instead of the mocap pose
+        wanted = [*wanted[:-1], "odometry"]
     resolved = {}
-    for name, (default, msgtype) in INPUTS.items():
+    for name in wanted:
+        default, msgtype = INPUTS[name]
         topic = remaps.get(name, default)
-        if topic is None:
-            continue
         if topic not in present:
-            if name in remaps or (name == "mocap/pose" and "odometry" in remaps):
-                if name in remaps:
-                    raise ConfigError(f"{name}:={topic}: the bag has no topic {topic}")
-                continue
-            candidates = [t for t, (ty, _) in present.items() if ty == msgtype]
+            candidates = [t for t, (kind, _) in present.items() if kind == msgtype]
             raise ConfigError(
                 f"the bag has no {topic} for {name}; map it with --remap {name}:=TOPIC "
                 f"(topics of type {msgtype} here: {candidates or 'none'})"
@@ -286,8 +284,6 @@ def _resolve_inputs(bag: Path, remaps: dict[str, str]) -> dict[str, str]:
         if present[topic][0] != msgtype:
             raise ConfigError(f"{name}:={topic} is a {present[topic][0]}, not a {msgtype}")
         resolved[name] = topic
-    if "mocap/pose" in resolved and "odometry" in resolved:
-        del resolved["mocap/pose"]  # an explicit odometry source wins
     return resolved
 
 
