@@ -14,7 +14,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = "spherical_vpc_ros"
-EXECUTABLES = ("vpc_avoider", "svpc_sim")
+EXECUTABLES = ("vpc_avoider", "svpc_sim", "svpc_replay", "svpc_play", "svpc_reindex")
 
 
 @pytest.fixture(scope="module")
@@ -104,6 +104,28 @@ def test_ament_index_resolves_the_package(install_base):
     ).stdout.split()
     assert Path(out[0]) == install_base / PACKAGE
     assert Path(out[1]) == install_base / PACKAGE / "share" / PACKAGE
+
+
+def test_installed_bag_tools_run_and_find_the_share_config(install_base):
+    """The replay's default node parameters come from the installed share directory."""
+    env = _env(install_base)
+    prefix = install_base / PACKAGE
+    for tool in ("svpc_replay", "svpc_play", "svpc_reindex"):
+        result = subprocess.run(
+            [str(prefix / "lib" / PACKAGE / tool), "--help"],
+            env=env,
+            capture_output=True,
+            text=True,
+            cwd=install_base,
+            timeout=60,
+        )
+        assert result.returncode == 0 and "usage" in result.stdout.lower(), result.stderr
+    code = "from spherical_vpc_ros.sim.report import default_scenario_dir as d; print(d())"
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
+        cwd=install_base,
+    ).stdout.strip()  # fmt: skip
+    assert Path(out) == prefix / "share" / PACKAGE / "config" / "scenarios"
 
 
 def test_installed_node_starts_with_params_file_and_stops_on_sigint(install_base):

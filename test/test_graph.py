@@ -345,3 +345,25 @@ def test_pipeline_replay_runs_a_foreign_bag_deterministically(demo_run, tmp_path
     )  # fmt: skip
     assert failed.returncode == 2 and "--remap image:=TOPIC" in failed.stdout
     assert "/cam0/image_raw" in failed.stdout
+
+
+def test_the_recorded_bag_is_zstd_compressed_and_rosbag2_jazzy(demo_run):
+    import yaml
+    from mcap.reader import make_reader
+
+    out, _, _ = demo_run
+    meta = yaml.safe_load((out / "bag" / "metadata.yaml").read_text())
+    info = meta["rosbag2_bagfile_information"]
+    assert info["ros_distro"] == "jazzy" and info["relative_file_paths"] == ["bag_0.mcap"]
+    qos = {
+        t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
+        for t in info["topics_with_message_count"]
+    }
+    assert qos["/vpc/mode"][0]["durability"] == "transient_local"  # from the publisher
+    assert qos["/camera/image"][0]["durability"] == "volatile"
+    assert all(profiles for profiles in qos.values())
+    with open(out / "bag" / "bag_0.mcap", "rb") as stream:
+        chunks = make_reader(stream).get_summary().chunk_indexes
+    assert {c.compression for c in chunks} == {"zstd"}
+    ratio = sum(c.uncompressed_size for c in chunks) / sum(c.compressed_size for c in chunks)
+    assert ratio > 1.3  # 1.6 measured (the rendered sky noise does not compress)
