@@ -408,6 +408,7 @@ class VpcAvoiderNode(Node):
             "side_switches": self.avoider.counters.side_switches,
             "passed_objects_ignored": self.avoider.counters.passed_ignored,
             "altitude_guarded_steps": self.avoider.counters.altitude_guarded,
+            "views_given_up": self.avoider.counters.view_given_up,
             "last_solve_ms": f"{solve_ms:.3f}",
             "compiled": self.avoider.solver.compiled,
         }
