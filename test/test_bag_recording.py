@@ -201,3 +201,48 @@ def test_a_recorder_killed_mid_run_leaves_a_bag_reindex_recovers(ros_node, recor
     assert len(data) >= 1000  # up to the last completed chunk
     numbers = [int(d[:6]) for d in data]
     assert numbers == sorted(numbers) and len(set(numbers)) == len(numbers)
+
+
+def test_the_player_keeps_a_latched_topic_latched(ros_node, tmp_path):
+    """A late subscriber still gets the latched sample the player published before it
+    joined (the recorded transient-local QoS), and the stream's timing is kept."""
+    from ros_helpers import ros_env
+
+    bag = tmp_path / "latched"
+    writer = BagWriter(bag)
+    writer.add_topic("/status", "std_msgs/msg/String", [qos_profile(transient_local=True)])
+    writer.add_topic("/ticks", "std_msgs/msg/String")
+    writer.write("/status", 1_000_000_000, _cdr("armed"))
+    for i in range(30):  # 3 s of a 10 Hz stream after it
+        writer.write("/ticks", 1_000_000_000 + (i + 1) * 100_000_000, _cdr(f"tick {i}"))
+    writer.close()
+    player = subprocess.Popen(
+        [sys.executable, "-m", "spherical_vpc_ros.bag.play", str(bag), "--delay", "0.3"],
+        env=ros_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        spin_until(ros_node, lambda: False, 1.5)  # /status has been published by now
+        latched: list = []
+        ros_node.create_subscription(
+            String,
+            "/status",
+            latched.append,
+            QoSProfile(
+                depth=1,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL,
+            ),
+        )
+        assert spin_until(ros_node, lambda: bool(latched), 10)
+        assert latched[0].data == "armed"
+        started = time.monotonic()
+        output, _ = player.communicate(timeout=30)
+        assert player.returncode == 0, output
+        assert "played 31 messages" in output
+        assert time.monotonic() - started > 0.5  # it waited for the recorded times
+    finally:
+        if player.poll() is None:
+            player.kill()
