@@ -68,8 +68,8 @@ MUTATIONS = [
     Mutation(
         "coverage_view_never_given_up",
         f"{PKG}/core/vpc/avoider.py",
-        'if self.settings.avoidance.reference_mode == "fixed" or _turns_away(',
-        "if True or _turns_away(",
+        "                or _turns_away(feature, in_view)\n",
+        "                or True\n",
         COVERAGE_TESTS,
     ),
     Mutation(

@@ -243,7 +243,11 @@ class VpcAvoider:
         self._view = box_for(self._coverage, feature.sigma, feature.gamma)
         if self._view is not None:  # s* inside the rig's view: never lose it by design ...
             in_view = self._view.clip(sigma_ref, gamma_ref)
-            if self.settings.avoidance.reference_mode == "fixed" or _turns_away(feature, in_view):
+            if (
+                self.settings.avoidance.reference_mode == "fixed"
+                or self._view.full_circle  # (a rig that sees every azimuth can always turn)
+                or _turns_away(feature, in_view)
+            ):
                 sigma_ref, gamma_ref = in_view
             else:  # ... unless the view leaves no escape: then escape, and let it go
                 self._view = None
