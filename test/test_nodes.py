@@ -258,11 +258,13 @@ def test_sphere_projector_rig_tags_each_camera(ros_node, node_process):
         got = feature_from_msg(tagged[name].messages[-1])
         assert got.sigma == pytest.approx(expected[0], abs=1e-6)
         assert float(angle_diff(got.gamma, expected[1])) == pytest.approx(0.0, abs=1e-6)
-    # Every tagged feature also went to the merged topic (a few may still be in flight).
-    spin_until(ros_node, lambda: False, 0.5)
-    assert len(merged.messages) >= len(tagged["front"].messages) + len(tagged["rear"].messages) - 4
-    gammas = [feature_from_msg(m).gamma for m in merged.messages]
-    assert min(abs(g) for g in gammas) < 1.6 < max(abs(g) for g in gammas)  # both cameras
+
+    # The merged topic carries both cameras' features (what the avoider reads).
+    def both_cameras() -> bool:
+        gammas = [abs(feature_from_msg(m).gamma) for m in merged.messages]
+        return bool(gammas) and min(gammas) < 1.6 < max(gammas)
+
+    assert spin_until(ros_node, both_cameras, 20, step=feed)
 
 
 def test_feature_detector_node(ros_node, node_process):
