@@ -213,18 +213,21 @@ def test_the_player_keeps_a_latched_topic_latched(ros_node, tmp_path):
     writer.add_topic("/status", "std_msgs/msg/String", [qos_profile(transient_local=True)])
     writer.add_topic("/ticks", "std_msgs/msg/String")
     writer.write("/status", 1_000_000_000, _cdr("armed"))
-    for i in range(30):  # 3 s of a 10 Hz stream after it
+    for i in range(50):  # 5 s of a 10 Hz stream after it
         writer.write("/ticks", 1_000_000_000 + (i + 1) * 100_000_000, _cdr(f"tick {i}"))
     writer.close()
+    ticks: list = []
+    ros_node.create_subscription(String, "/ticks", ticks.append, 10)
     player = subprocess.Popen(
-        [sys.executable, "-m", "spherical_vpc_ros.bag.play", str(bag), "--delay", "0.3"],
+        [sys.executable, "-m", "spherical_vpc_ros.bag.play", str(bag), "--delay", "0.5"],
         env=ros_env(),
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
     )
     try:
-        spin_until(ros_node, lambda: False, 1.5)  # /status has been published by now
+        # Ticks arriving: the player is playing, and /status went out before them.
+        assert spin_until(ros_node, lambda: len(ticks) >= 3, 30), _output(player)
         latched: list = []
         ros_node.create_subscription(
             String,
@@ -236,13 +239,20 @@ def test_the_player_keeps_a_latched_topic_latched(ros_node, tmp_path):
                 durability=DurabilityPolicy.TRANSIENT_LOCAL,
             ),
         )
-        assert spin_until(ros_node, lambda: bool(latched), 10)
+        assert spin_until(ros_node, lambda: bool(latched), 15), _output(player)
         assert latched[0].data == "armed"
         started = time.monotonic()
         output, _ = player.communicate(timeout=30)
         assert player.returncode == 0, output
-        assert "played 31 messages" in output
+        assert "played 51 messages" in output
         assert time.monotonic() - started > 0.5  # it waited for the recorded times
     finally:
         if player.poll() is None:
             player.kill()
+
+
+def _output(process: subprocess.Popen) -> str:
+    """What a still-running child printed so far (it is stopped)."""
+    process.kill()
+    out, _ = process.communicate(timeout=10)
+    return out or ""

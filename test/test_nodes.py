@@ -60,12 +60,12 @@ def node_process(tmp_path):
     def start(module, *args, program_args=()):
         log = tmp_path / f"{module.split('.')[-1]}.log"
         process = start_node(module, *args, log=log, program_args=program_args)
-        processes.append(process)
+        processes.append((process, log))
         return process
 
     yield start
-    for process in processes:
-        assert stop_node(process) == 0, (tmp_path / "log").name
+    for process, log in processes:
+        assert stop_node(process) == 0, log.read_text()[-4000:]
     # Nodes must shut down cleanly on SIGINT (exit code 0, checked above).
 
 
