@@ -273,7 +273,7 @@ MUTATIONS = [
     Mutation(
         "unavoidable_never",
         f"{PKG}/sim/encounters.py",
-        '"unavoidable": bool(to_sphere < needed),',
+        '"unavoidable": bool(to_sphere - seen < needed),',
         '"unavoidable": False,',
         ("test/test_encounters.py", "test/test_montecarlo.py"),
     ),
