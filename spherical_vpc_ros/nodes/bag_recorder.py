@@ -17,7 +17,6 @@ Message counts per topic go to the log and ``/diagnostics``.
 from __future__ import annotations
 
 import hashlib
-import importlib
 import sys
 import time
 from collections import deque
@@ -34,6 +33,7 @@ from spherical_vpc_ros.nodes.common import (
     diagnostic_array,
     diagnostics_timer,
     guarded,
+    message_class,
     spin_node,
 )
 from spherical_vpc_ros.nodes.params import ParamSpec, declare_parameters
@@ -71,12 +71,6 @@ RECORD_DEPTH = 1000
 #: Messages remembered per topic, to drop their re-delivery after a latched re-subscription.
 LATCHED_MEMORY = 16
 REDELIVERY_WINDOW_S = 2.0
-
-
-def message_class(type_name: str) -> Any:
-    """'pkg/msg/Type' → the rclpy message class."""
-    package, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
 def adapted_qos(publishers: list[Any]) -> tuple[bool, bool]:
@@ -224,14 +218,19 @@ class BagRecorderNode(Node):
     def _write(self, topic: str, data: bytes) -> None:
         recording = self._recorded.get(topic)
         if recording is not None:
-            digest = hashlib.blake2b(data, digest_size=16).digest()
-            if (
-                digest in recording.redelivered and time.monotonic() <= recording.redelivery_until
-            ):  # recorded before the re-subscription, delivered again from the history
-                recording.redelivered.discard(digest)
-                self.counters["duplicates_dropped"] += 1
-                return
-            recording.recent.append(digest)
+            # Digests matter only while a latched re-subscription may still come (the topic
+            # was subscribed blind) or its re-delivery is due: not on every image.
+            redelivery = bool(recording.redelivered) and (
+                time.monotonic() <= recording.redelivery_until
+            )
+            if not recording.informed or redelivery:
+                digest = hashlib.blake2b(data, digest_size=16).digest()
+                if redelivery and digest in recording.redelivered:
+                    # recorded before the re-subscription, delivered again from the history
+                    recording.redelivered.discard(digest)
+                    self.counters["duplicates_dropped"] += 1
+                    return
+                recording.recent.append(digest)
             if topic not in self.writer.counts:  # its first message: publishers are known
                 profiles = offered_profiles(self.get_publishers_info_by_topic(topic))
                 self.writer.add_topic(topic, recording.type_name, profiles or None)
