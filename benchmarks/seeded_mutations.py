@@ -54,8 +54,8 @@ MUTATIONS = [
     Mutation(
         "coverage_let_pass_off",
         f"{PKG}/core/vpc/avoider.py",
-        "            self._let_pass(sigma, gamma)",
-        "            pass",
+        "            self._let_pass(float(x0[3]), float(x0[4]))",
+        "            pass  # ",
         COVERAGE_TESTS,
     ),
     Mutation(

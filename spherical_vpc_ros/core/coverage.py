@@ -1,9 +1,10 @@
 """Sensor coverage on the sphere: which (σ, γ) a camera rig sees, as boxes for the OCP.
 
 A rig is one or more calibrated cameras on the body. Its coverage is described, in the level
-frame at level attitude, by *boxes* [σ_min, σ_max] × [γ_min, γ_max]: each the largest-area
-box around one camera's optical axis whose every point that camera images, shrunk by a
-margin (for roll, pitch and the detector's border). Boxes of cameras whose views overlap
+frame at level attitude, by *boxes* [σ_min, σ_max] × [γ_min, γ_max]: each the widest box
+around one camera's optical axis whose every point that camera images while keeping at
+least half the σ extent it has on the axis, shrunk by a margin (for roll, pitch and the
+detector's border). Boxes of cameras whose views overlap
 are merged into one (σ: the common band, γ: the union); a union that closes the circle
 covers every azimuth. The avoider bounds σ and γ of its prediction (constraint 24a) to the
 box that holds the feature and keeps s* inside it, so the spiral never leaves the rig's

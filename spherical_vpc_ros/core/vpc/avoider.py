@@ -301,6 +301,8 @@ class VpcAvoider:
         if predicted:
             self.counters.predicted_features += 1
         x0 = np.array([state.yaw, state.v_down, state.yaw_rate, *self._predicted])
+        if self._view is not None and self.settings.avoidance.reference_mode != "fixed":
+            self._let_pass(float(x0[3]), float(x0[4]))  # (a given s* is flown as given)
         self._bound_to_view(x0)
         result = self.solver.solve(x0, self.reference, forward_speed=state.v_forward)
         if result.ok and result.cost > a.stop_threshold:
@@ -402,8 +404,6 @@ class VpcAvoider:
         if view is None or self.reference is None:
             return
         sigma, gamma = float(x0[3]), float(x0[4])
-        if self.settings.avoidance.reference_mode != "fixed":  # a given s* is flown as given
-            self._let_pass(sigma, gamma)
         slack, b = VIEW_SLACK, self.settings.bounds
         sigma_bounds = (
             min(max(view.sigma_min, b.sigma_min), sigma - slack),
@@ -423,15 +423,14 @@ class VpcAvoider:
         from the nose or the horizon than s* on s*'s side: an object passing beside,
         above or below drifts outwards by itself, and holding it at s* would follow it
         (a constant bearing on an approaching object converges on it). s* moves out with
-        the feature, and the view bounds with it (see :meth:`_bound_to_view`), so a passing
+        the feature, and the view bounds with it (:meth:`_bound_to_view`, next), so a passing
         object leaves the view on its own: a decision, not a loss."""
         assert self.reference is not None and self._view is not None
         sigma_ref, gamma_ref = float(self.reference[3]), float(wrap_to_pi(self.reference[4]))
         gamma = float(wrap_to_pi(gamma))
         # (γ: only for a view limited in azimuth; a rig that sees every azimuth keeps the
         # object wherever s* puts it, and an object aft of s* is overtaking, not passing.)
-        limited_azimuth = not self._view.full_circle
-        if limited_azimuth and gamma * gamma_ref > 0 and abs(gamma) > abs(gamma_ref):
+        if self._limited_view() and gamma * gamma_ref > 0 and abs(gamma) > abs(gamma_ref):
             gamma_ref = gamma
         below_ref, below = sigma_ref < math.pi / 2, sigma < math.pi / 2
         if below == below_ref and abs(sigma - math.pi / 2) > abs(sigma_ref - math.pi / 2):
