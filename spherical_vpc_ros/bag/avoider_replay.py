@@ -19,7 +19,12 @@ from typing import Any
 import yaml
 
 from spherical_vpc_ros.bag.reader import messages, topic_counts
-from spherical_vpc_ros.core.message_fields import feature_from_vector, state_from_odometry_fields
+from spherical_vpc_ros.core.message_fields import (
+    feature_from_vector,
+    seconds_to_nanoseconds,
+    stamp_nanoseconds,
+    state_from_odometry_fields,
+)
 from spherical_vpc_ros.core.vpc.avoider import VpcAvoider
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
 
@@ -72,15 +77,6 @@ class AvoiderReplay:
         )
 
 
-def _stamp_ns(stamp: Any) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def _command_stamp_ns(step_time_s: float) -> int:
-    """The stamp the node gives a command at ``step_time_s`` (conversions.seconds_to_stamp)."""
-    return max(0, round(step_time_s * 1e9))
-
-
 def _one_topic(bag: Path, suffix: str, namespace: str | None) -> str:
     topics = [t for t in topic_counts(bag) if t.endswith(suffix)]
     if namespace is not None:
@@ -131,15 +127,15 @@ def replay_avoider(
     rows: list[list[int]] = []
     for topic, _, msg in messages(bag, wanted):
         if topic == sources["state"]:
-            states[_stamp_ns(msg.header.stamp)] = msg
+            states[stamp_nanoseconds(msg.header.stamp)] = msg
         elif topic == sources["feature"]:
-            features[_stamp_ns(msg.header.stamp)] = msg
+            features[stamp_nanoseconds(msg.header.stamp)] = msg
         elif topic.endswith("vpc/provenance"):
             rows.append([int(v) for v in msg.data])
         elif topic.endswith("vpc/setpoint"):
-            setpoints[_stamp_ns(msg.header.stamp)] = msg.twist
+            setpoints[stamp_nanoseconds(msg.header.stamp)] = msg.twist
         else:
-            thrusts[_stamp_ns(msg.header.stamp)] = float(msg.wrench.force.z)
+            thrusts[stamp_nanoseconds(msg.header.stamp)] = float(msg.wrench.force.z)
     rows.sort(key=lambda row: row[STEP])
     result = AvoiderReplay(
         revisions=len(revisions), state_topic=sources["state"], feature_topic=sources["feature"]
@@ -184,7 +180,7 @@ def _compare(
     now: float,
     tolerance: float,
 ) -> None:
-    stamp = _command_stamp_ns(now)
+    stamp = seconds_to_nanoseconds(now)  # the command's stamp, as the node gives it
     twist, thrust = setpoints.get(stamp), thrusts.get(stamp)
     if twist is None or thrust is None:
         result.missing_commands += 1

@@ -49,8 +49,10 @@ from spherical_vpc_ros.core.message_fields import (
     camera_from_info,
     feature_from_vector,
     image_to_array,
+    odometry_to_mocap,
     pose_to_mocap,
     roll_pitch_from_imu,
+    stamp_nanoseconds,
     stamp_seconds,
 )
 from spherical_vpc_ros.core.parameter_values import dataclass_from_values, flatten
@@ -292,7 +294,9 @@ def replay_pipeline(
 ) -> PipelineResult:
     """Run the pipeline over ``bag``'s raw inputs and write its outputs to ``out``."""
     inputs = _resolve_inputs(Path(bag), remaps or {})
-    values = node_parameters(list(params or []))
+    package = node_parameters([])
+    given_values = node_parameters(list(params or []), defaults=False)  # read once
+    values = {node: {**package[node], **given_values[node]} for node in NODE_FILES}
     detector_values, projector_values = values["feature_detector"], values["sphere_projector"]
     estimator_values, avoider_values = values["state_estimator"], values["vpc_avoider"]
     lateral_values = values["lateral_controller"]
@@ -309,8 +313,9 @@ def replay_pipeline(
         dataclass_from_values(EstimatorSettings, estimator_values, prefix="ekf.")
     )
     use_commands = bool(estimator_values.get("use_command_inputs", True))
-    given = node_parameters(list(params or []), defaults=False)["vpc_avoider"]
-    settings = _vpc_settings(avoider_values, given, _recorded_vpc_settings(Path(bag)))
+    settings = _vpc_settings(
+        package["vpc_avoider"], given_values["vpc_avoider"], _recorded_vpc_settings(Path(bag))
+    )
     avoider = VpcAvoider(settings)
     mass = float(lateral_values.get("mass_kg", settings.model.mass_kg))
     gravity = float(lateral_values.get("gravity_mps2", settings.model.gravity_mps2))
@@ -400,20 +405,14 @@ def replay_pipeline(
                 or feature
             )
         else:  # mocap/pose or odometry
-            if name == "odometry":
-                msg = _pose_of(msg)
+            to_mocap = odometry_to_mocap if name == "odometry" else pose_to_mocap
             try:
-                t, position, yaw, roll, pitch = pose_to_mocap(msg)
+                sample = to_mocap(msg)
             except GeometryError:
                 result.rejected["pose"] += 1
                 continue
-            thrust_in = yaw_rate_in = None
-            if use_commands and command is not None:
-                thrust_in, yaw_rate_in = command[0], command[1]
-            if estimator.add_mocap(
-                t, position, yaw, roll=roll, pitch=pitch, yaw_rate_cmd=yaw_rate_in,
-                thrust_n=thrust_in, received_s=log_ns * 1e-9,
-            ):  # fmt: skip
+            inputs_used = command if use_commands else None
+            if estimator.add_sample(sample, inputs_used, received_s=log_ns * 1e-9):
                 state = estimator.state()
                 output.state(log_ns, state)
                 result.counts["state"] += 1
@@ -423,17 +422,6 @@ def replay_pipeline(
     output.close()
     result.diffs = _diffs(Path(bag), produced)
     return result
-
-
-def _pose_of(odometry: Any) -> Any:
-    """An Odometry's header and pose as a PoseStamped-like object."""
-
-    @dataclass
-    class _Pose:
-        header: Any
-        pose: Any
-
-    return _Pose(odometry.header, odometry.pose.pose)
 
 
 def _image(
@@ -448,7 +436,7 @@ def _image(
     produced: dict[str, dict[int, Any]],
 ) -> FeatureMeasurement | None:
     """Detector and projector on one image: the feature it gives, or None."""
-    stamp_ns = int(msg.header.stamp.sec) * 10**9 + int(msg.header.stamp.nanosec)
+    stamp_ns = stamp_nanoseconds(msg.header.stamp)
     t = stamp_ns * 1e-9
     try:
         array = image_to_array(msg)
@@ -492,7 +480,7 @@ def _diffs(bag: Path, produced: dict[str, dict[int, Any]]) -> dict[str, dict[str
         errors, extra = [], []
         mine_times = np.array(sorted(produced[key]), dtype=np.int64)
         for _, _, msg in messages(bag, [topic]):
-            stamp = int(msg.header.stamp.sec) * 10**9 + int(msg.header.stamp.nanosec)
+            stamp = stamp_nanoseconds(msg.header.stamp)
             mine = produced[key].get(stamp)
             if mine is None and key == "setpoint" and len(mine_times):
                 # control steps fall on another grid: the step nearest in time, ≤ Ts/2 away
@@ -505,9 +493,8 @@ def _diffs(bag: Path, produced: dict[str, dict[int, Any]]) -> dict[str, dict[str
                 errors.append(math.hypot(msg.point.x - mine[0], msg.point.y - mine[1]))
             elif key == "feature":
                 a = features_to_bearing([mine.sigma, mine.gamma])
-                b = features_to_bearing(
-                    [feature_from_vector(msg).sigma, feature_from_vector(msg).gamma]
-                )
+                recorded = feature_from_vector(msg)
+                b = features_to_bearing([recorded.sigma, recorded.gamma])
                 errors.append(math.degrees(math.acos(float(np.clip(a @ b, -1.0, 1.0)))))
             elif key == "state":
                 p = msg.pose.pose.position

@@ -167,6 +167,28 @@ class MocapEstimator:
         """True once a first valid sample has been fused."""
         return self.time_s is not None
 
+    def add_sample(
+        self,
+        sample: tuple[float, FloatArray, float, float, float],
+        command: tuple[float, ...] | None = None,
+        *,
+        received_s: float | None = None,
+    ) -> bool:
+        """:meth:`add_mocap` of a (t, position NED, yaw, roll, pitch) sample, with the last
+        autopilot command û = (thrust, yaw rate, …) as model inputs if given."""
+        t, position, yaw, roll, pitch = sample
+        thrust, yaw_rate = (command[0], command[1]) if command is not None else (None, None)
+        return self.add_mocap(
+            t,
+            position,
+            yaw,
+            roll=roll,
+            pitch=pitch,
+            yaw_rate_cmd=yaw_rate,
+            thrust_n=thrust,
+            received_s=received_s,
+        )
+
     def add_mocap(
         self,
         time_s: float,

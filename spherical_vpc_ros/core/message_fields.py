@@ -23,6 +23,16 @@ def stamp_seconds(stamp: Any) -> float:
     return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
 
 
+def stamp_nanoseconds(stamp: Any) -> int:
+    """builtin_interfaces/Time-like → integer nanoseconds (exact)."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def seconds_to_nanoseconds(seconds: float) -> int:
+    """Seconds → the non-negative integer nanoseconds of a stamp (as the nodes stamp)."""
+    return max(0, round(seconds * 1e9))
+
+
 def feature_from_vector(msg: Any) -> FeatureMeasurement:
     """Vector3Stamped-like unit line of sight (FLU ``base_stabilized``) → (σ, γ)."""
     v = np.array([msg.vector.x, msg.vector.y, msg.vector.z], dtype=np.float64)
@@ -118,9 +128,18 @@ def roll_pitch_from_imu(msg: Any) -> tuple[float, float]:
 
 def pose_to_mocap(msg: Any) -> tuple[float, np.ndarray, float, float, float]:
     """PoseStamped (ENU/FLU) → (t, position NED, yaw, roll, pitch); raises GeometryError."""
-    p, q = msg.pose.position, msg.pose.orientation
+    return _mocap_sample(msg.header, msg.pose)
+
+
+def odometry_to_mocap(msg: Any) -> tuple[float, np.ndarray, float, float, float]:
+    """An Odometry's stamped pose as a mocap sample, as :func:`pose_to_mocap`."""
+    return _mocap_sample(msg.header, msg.pose.pose)
+
+
+def _mocap_sample(header: Any, pose: Any) -> tuple[float, np.ndarray, float, float, float]:
+    p, q = pose.position, pose.orientation
     position = enu_to_ned([p.x, p.y, p.z])
     if not np.all(np.isfinite(position)):
         raise GeometryError("pose position contains NaN or inf")
     roll, pitch, yaw = euler_ned_from_enu_quaternion([q.x, q.y, q.z, q.w])
-    return stamp_seconds(msg.header.stamp), position, yaw, roll, pitch
+    return stamp_seconds(header.stamp), position, yaw, roll, pitch

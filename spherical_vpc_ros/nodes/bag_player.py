@@ -22,6 +22,7 @@ from typing import Any
 from rosbags.rosbag2 import Reader
 
 from spherical_vpc_ros.bag.typestore import jazzy_typestore
+from spherical_vpc_ros.nodes.common import message_class
 
 RECORDED_QOS_DEFAULT_DEPTH = 10
 
@@ -113,7 +114,7 @@ class BagPlayer:
                     else DurabilityPolicy.VOLATILE
                 ),
             )
-            cls = _message_class(same[0].msgtype)
+            cls = message_class(same[0].msgtype)
             self._publishers[topic] = node.create_publisher(
                 cls, self.remaps.get(topic, topic), profile
             )
@@ -177,13 +178,6 @@ class BagPlayer:
     def close(self) -> None:
         """Close the bag."""
         self._reader.close()
-
-
-def _message_class(type_name: str) -> Any:
-    import importlib
-
-    package, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
 def main(argv: list[str] | None = None) -> int:

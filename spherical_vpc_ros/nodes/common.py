@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Mapping, MutableMapping, Sequence
 from typing import Any
 
@@ -134,3 +135,10 @@ def spin_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None =
         executor.shutdown(timeout_sec=0.0)
         rclpy.try_shutdown()
     return code
+
+
+def message_class(type_name: str) -> Any:
+    """'pkg/msg/Type' → the rclpy message class (ImportError, AttributeError or ValueError
+    when there is none)."""
+    package, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)

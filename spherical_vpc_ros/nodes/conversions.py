@@ -28,6 +28,7 @@ from spherical_vpc_ros.core.message_fields import (  # ROS-free field readers, r
 )
 from spherical_vpc_ros.core.message_fields import (
     feature_from_vector,
+    seconds_to_nanoseconds,
     stamp_seconds,
     state_from_odometry_fields,
 )
@@ -40,6 +41,9 @@ from spherical_vpc_ros.core.message_fields import (
 from spherical_vpc_ros.core.message_fields import (
     roll_pitch_from_imu as roll_pitch_from_imu,
 )
+from spherical_vpc_ros.core.message_fields import (
+    stamp_nanoseconds as stamp_nanoseconds,
+)
 from spherical_vpc_ros.core.sphere import features_to_bearing
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
 
@@ -48,16 +52,11 @@ stamp_to_seconds = stamp_seconds
 
 def seconds_to_stamp(seconds: float) -> TimeMsg:
     """Seconds → builtin_interfaces/Time (non-negative)."""
-    nanoseconds = max(0, round(seconds * 1e9))
+    nanoseconds = seconds_to_nanoseconds(seconds)
     return TimeMsg(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
 feature_from_msg = feature_from_vector
-
-
-def stamp_nanoseconds(stamp: TimeMsg) -> int:
-    """builtin_interfaces/Time → integer nanoseconds (exact)."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def feature_to_msg(feature: FeatureMeasurement, frame_id: str) -> Vector3Stamped:

@@ -13,6 +13,7 @@ are rejected and counted; long gaps re-initialise the filter.
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from dataclasses import asdict
 from typing import Any
 
@@ -24,6 +25,7 @@ from sensor_msgs.msg import JointState
 
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.estimation import EstimatorSettings, MocapEstimator
+from spherical_vpc_ros.core.message_fields import odometry_to_mocap
 from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     SENSOR_PUB_QOS,
@@ -129,32 +131,19 @@ class StateEstimatorNode(Node):
             self.counters["malformed"] += 1
 
     def _on_pose(self, msg: PoseStamped) -> None:
-        self._fuse(msg)
+        self._fuse(pose_to_mocap, msg)
 
     def _on_odometry(self, msg: Odometry) -> None:
-        pose = PoseStamped()
-        pose.header, pose.pose = msg.header, msg.pose.pose
-        self._fuse(pose)
+        self._fuse(odometry_to_mocap, msg)
 
-    def _fuse(self, msg: PoseStamped) -> None:
+    def _fuse(self, to_mocap: Callable[[Any], Any], msg: Any) -> None:
         try:
-            t, position, yaw, roll, pitch = pose_to_mocap(msg)
+            sample = to_mocap(msg)
         except GeometryError:
             self.counters["malformed"] += 1
             return
-        thrust = yaw_rate = None
-        if self._options["use_command_inputs"] and self._command is not None:
-            thrust, yaw_rate = self._command[0], self._command[1]
-        if not self.estimator.add_mocap(
-            t,
-            position,
-            yaw,
-            roll=roll,
-            pitch=pitch,
-            yaw_rate_cmd=yaw_rate,
-            thrust_n=thrust,
-            received_s=clock_seconds(self),
-        ):
+        command = self._command if self._options["use_command_inputs"] else None
+        if not self.estimator.add_sample(sample, command, received_s=clock_seconds(self)):
             self.get_logger().warning(
                 "mocap sample rejected (out of order, future stamp, outlier or NaN)",
                 throttle_duration_sec=1.0,

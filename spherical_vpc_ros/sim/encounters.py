@@ -163,14 +163,20 @@ def _triple(vector: np.ndarray) -> tuple[float, float, float]:
     return x, y, z
 
 
-def _straight_relative_motion(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """(object − aircraft position at t = 0, relative velocity) if both flew straight on."""
+def _straight_relative_motion(
+    scenario: Scenario, *, from_detection: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """(object − aircraft position, relative velocity) if both flew straight on; the
+    position at t = 0, or at the first possible detection (``sensor.detect_after_s``)."""
     heading = scenario.aircraft.yaw
     v_a = scenario.aircraft.forward_speed_mps * np.array(
         [math.cos(heading), math.sin(heading), 0.0]
     )
     r0 = np.array(scenario.object.position_ned) - np.array(scenario.aircraft.position_ned)
-    return r0, np.array(scenario.object.velocity_ned) - v_a
+    v_rel = np.array(scenario.object.velocity_ned) - v_a
+    if from_detection:
+        r0 = r0 + v_rel * max(0.0, scenario.sensor.detect_after_s)
+    return r0, v_rel
 
 
 def cpa_no_avoid(scenario: Scenario) -> tuple[float, float]:
@@ -184,8 +190,7 @@ def cpa_no_avoid(scenario: Scenario) -> tuple[float, float]:
 def time_to_sphere(scenario: Scenario) -> float:
     """Seconds from the first possible detection until the object, both flying straight
     on, comes inside the safety sphere (0 if already inside; inf if it never does)."""
-    r0, v_rel = _straight_relative_motion(scenario)
-    r0 = r0 + v_rel * max(0.0, scenario.sensor.detect_after_s)
+    r0, v_rel = _straight_relative_motion(scenario, from_detection=True)
     radius = scenario.object.safety_radius_m
     # |r0 + v t| = R: a t² + b t + c = 0
     a, b, c = float(v_rel @ v_rel), 2.0 * float(r0 @ v_rel), float(r0 @ r0) - radius**2
@@ -203,8 +208,7 @@ def first_in_view(scenario: Scenario, until_s: float, step_s: float = 0.04) -> f
     virtual point, which sees the whole sphere; inf if not before ``until_s``)."""
     if scenario.sensor.mode == "virtual":
         return 0.0
-    r0, v_rel = _straight_relative_motion(scenario)
-    r0 = r0 + v_rel * max(0.0, scenario.sensor.detect_after_s)
+    r0, v_rel = _straight_relative_motion(scenario, from_detection=True)
     times = np.arange(0.0, min(until_s, scenario.duration_s) + step_s / 2, step_s)
     if times.size == 0:
         return math.inf
