@@ -1,6 +1,7 @@
 # The avoidance graph: one process per node. Read by both `svpc_launch` (this machine has no
 # `ros2 launch`) and launch/avoidance_demo.launch.py (real installs), so the two cannot
-# drift apart. `{feature_topic}` is filled from the scenario's sensor.mode:
+# drift apart. `nodes` is the simulation graph (profile `sim`); `profiles` say how another
+# deployment differs from it. `{feature_topic}` is filled from the scenario's sensor.mode:
 # virtual → /sim/virtual_feature (the paper's virtual point), camera → /camera/feature.
 nodes:
   - name: sim
@@ -32,6 +33,27 @@ nodes:
     executable: lateral_controller
     module: spherical_vpc_ros.nodes.lateral_controller
     params: [lateral_controller.yaml]
+# Deployments. A profile may skip nodes, set use_sim_time for all, add parameter files
+# (appended after each node's own; one file holds a section per node) and replace remaps.
+profiles:
+  sim:
+    description: the closed-loop simulator flies a scenario; sim time from /clock
+  mavros:
+    description: >-
+      onboard a real aircraft behind MAVROS (PX4 or ArduPilot): no simulator, wall time;
+      pose and IMU from MAVROS, images from a camera driver, velocity setpoints to MAVROS;
+      the command nodes start configured but inactive and stop commanding on stale state
+    skip: [sim]
+    use_sim_time: false
+    params: [profiles/mavros.yaml]
+    remap:
+      state_estimator: {mocap/pose: /mavros/local_position/pose}
+      feature_detector: {image: /camera/image_raw, detection: /camera/detection}
+      sphere_projector: {detection: /camera/detection, camera_info: /camera/camera_info,
+                         feature: /camera/feature, imu: /mavros/imu/data}
+      vpc_avoider: {feature: /camera/feature,
+                    autopilot/velocity_setpoint: /mavros/setpoint_velocity/cmd_vel}
+      lateral_controller: {}
 record:
   name: bag_recorder
   executable: bag_recorder
@@ -64,4 +86,8 @@ record:
     /vpc/markers: visualization_msgs/msg/MarkerArray
     /sim/markers: visualization_msgs/msg/MarkerArray
     /autopilot/command: sensor_msgs/msg/JointState
+    /autopilot/velocity_setpoint: geometry_msgs/msg/TwistStamped
+    /autopilot/attitude_target: geometry_msgs/msg/PoseStamped
+    /vpc/status: std_msgs/msg/String
+    /lateral/status: std_msgs/msg/String
     /diagnostics: diagnostic_msgs/msg/DiagnosticArray

@@ -29,6 +29,19 @@ _COEFF_COUNTS: dict[str, tuple[int, ...]] = {
     "equidistant": (0, 4),
 }
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
+
+
+def _undistort_points(pixels: FloatArray, K: FloatArray, distortion: FloatArray) -> FloatArray:
+    """cv2.undistortPoints iterated to ``_UNDISTORT_CRITERIA`` (OpenCV ≥ 5 takes the
+    criteria there; 4.x, as on Ubuntu 24.04, has them in undistortPointsIter)."""
+    iterate = getattr(cv2, "undistortPointsIter", None)
+    if iterate is not None:
+        return np.asarray(iterate(pixels, K, distortion, None, None, _UNDISTORT_CRITERIA))
+    return np.asarray(
+        cv2.undistortPoints(pixels, K, distortion, R=None, P=None, criteria=_UNDISTORT_CRITERIA)
+    )
+
+
 #: Largest angle from the optical axis an equidistant lens is modelled to (rad).
 MAX_FISHEYE_THETA = np.radians(135.0)
 
@@ -240,9 +253,7 @@ class CameraModel:
         p = self._checked_pixels(pixels).reshape(-1, 1, 2)
         if self.model == "equidistant":
             return self._fisheye_rays(p.reshape(-1, 2))
-        normalized = cv2.undistortPoints(
-            p, self.K, self.distortion, R=None, P=None, criteria=_UNDISTORT_CRITERIA
-        )
+        normalized = _undistort_points(p, self.K, self.distortion)
         xy = normalized.reshape(-1, 2)
         rays = np.column_stack([xy, np.ones(len(xy))])
         return rays / np.linalg.norm(rays, axis=1, keepdims=True)

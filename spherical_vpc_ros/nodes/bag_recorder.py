@@ -33,8 +33,10 @@ from spherical_vpc_ros.nodes.common import (
     diagnostic_array,
     diagnostics_timer,
     guarded,
+    log_startup,
     message_class,
     spin_node,
+    unknown_parameters,
 )
 from spherical_vpc_ros.nodes.params import ParamSpec, declare_parameters
 
@@ -153,7 +155,8 @@ class BagRecorderNode(Node):
             float(self._values["discovery_period_s"]), guarded(self, self._discover, self.counters)
         )
         diagnostics_timer(self, self._publish_diagnostics, self.counters)
-        self.get_logger().info(f"recording to {self.writer.path}")
+        unknown_parameters(self)
+        log_startup(self, f"recording to {self.writer.path}")
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import importlib
 from collections.abc import Callable, Mapping, MutableMapping, Sequence
 from typing import Any
@@ -18,6 +19,8 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
+
+from spherical_vpc_ros.core.health import HealthMonitor
 
 #: Subscriptions to camera, IMU, mocap and state streams.
 SENSOR_QOS = qos_profile_sensor_data
@@ -100,6 +103,21 @@ def clock_seconds(node: Node) -> float | None:
     return nanoseconds * 1e-9 if nanoseconds > 0 else None
 
 
+def assess_health(
+    node: Node, health: HealthMonitor, fault_totals: Mapping[str, int]
+) -> tuple[bytes, str, dict[str, str]]:
+    """Diagnostics level, cause and values now: ``fault_totals`` (cumulative counters by
+    fault kind) are turned into recent faults, inputs judged by rate and age. ERROR while
+    sim time has no /clock (nothing can be judged then)."""
+    now = clock_seconds(node)
+    if now is None:
+        return DiagnosticStatus.ERROR, "waiting for /clock (use_sim_time is true)", {}
+    for name, total in fault_totals.items():
+        health.counted(name, total, now)
+    level, cause = health.assess(now)
+    return bytes([int(level)]), cause, health.values(now)
+
+
 def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """The Jazzy main pattern (ros2/demos): init, spin, clean shutdown on SIGINT."""
     return spin_nodes([factory], args)
@@ -135,6 +153,37 @@ def spin_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None =
         executor.shutdown(timeout_sec=0.0)
         rclpy.try_shutdown()
     return code
+
+
+#: Parameters every rclpy node has without declaring them.
+BUILTIN_PARAMETERS = ("use_sim_time", "start_type_description_service")
+
+
+def unknown_parameters(node: Node) -> list[str]:
+    """Report parameters given to ``node`` (parameter file or ``-p``) that it never
+    declared — a typo'd key would otherwise be ignored without a word. Logged at WARN by
+    name with the nearest declared key; returns the unknown names. Call after declaring."""
+    declared = set(node._parameters) | set(BUILTIN_PARAMETERS)
+    unknown = sorted(
+        name
+        for name in node._parameter_overrides
+        if name not in declared and not name.startswith("qos_overrides.")
+    )
+    for name in unknown:
+        nearest = difflib.get_close_matches(name, sorted(declared), n=1, cutoff=0.6)
+        hint = f"; did you mean '{nearest[0]}'?" if nearest else ""
+        node.get_logger().warning(f"unknown parameter '{name}' ignored{hint}")
+    return unknown
+
+
+def log_startup(node: Node, settings: str) -> None:
+    """One start-up line: the node's resolved inputs and outputs and its key settings."""
+    inputs = sorted({s.topic_name for s in node.subscriptions} - {"/parameter_events"})
+    outputs = sorted({p.topic_name for p in node.publishers} - {"/parameter_events", "/rosout"})
+    node.get_logger().info(
+        f"started: inputs {', '.join(inputs) or '-'}; outputs {', '.join(outputs) or '-'}; "
+        f"{settings}"
+    )
 
 
 def message_class(type_name: str) -> Any:

@@ -16,20 +16,25 @@ from typing import Any
 import cv2
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Image
 
 from spherical_vpc_ros.core.detection import DetectorSettings, PointDetector
+from spherical_vpc_ros.core.health import HealthMonitor
 from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     SENSOR_PUB_QOS,
     SENSOR_QOS,
+    assess_health,
+    clock_seconds,
     diagnostic_array,
     diagnostics_timer,
     guarded,
+    log_startup,
     spin_node,
+    unknown_parameters,
 )
 from spherical_vpc_ros.nodes.conversions import (
     array_to_image,
@@ -80,6 +85,12 @@ NODE_SPECS = [
     ),
     ParamSpec("publish_debug_image", False, "publish the HMM score map as mono8"),
     ParamSpec("mask_file", "", "sky mask image (nonzero = sky); empty: whole image"),
+    ParamSpec(
+        "expected_image_hz", 10.0, "image rate below half of this is degraded", "Hz", 0.0, 1e4
+    ),
+    ParamSpec(
+        "health_window_s", 5.0, "rejections this recent make the node degraded", "s", 0.1, 600.0
+    ),
 ]
 
 
@@ -108,10 +119,19 @@ class FeatureDetectorNode(Node):
         # Raw: the pixels are decoded without a copy (see conversions.image_from_cdr).
         on_image = guarded(self, self._on_image, self.counters)
         self.create_subscription(Image, "image", on_image, SENSOR_QOS, raw=True)
+        self.health = HealthMonitor()
+        self.health.add_input("image", float(self._options["expected_image_hz"]))
+        self.health.add_event("rejected frames", window_s=float(self._options["health_window_s"]))
         diagnostics_timer(self, self._publish_diagnostics, self.counters)
         self._last_ms = float("nan")
         self._published = 0
         self._last_track = (0, 0)
+        self.unknown_parameters = unknown_parameters(self)
+        log_startup(
+            self,
+            f"OpenCV threads {self._options['opencv_threads']}, sky mask "
+            f"{self._options['mask_file'] or 'none'}",
+        )
 
     def _load_mask(self, path: str) -> np.ndarray | None:
         if not path:
@@ -141,6 +161,9 @@ class FeatureDetectorNode(Node):
         cv2.setNumThreads(threads if threads > 0 else -1)  # -1: OpenCV's default pool
 
     def _on_image(self, serialized: bytes) -> None:
+        now = clock_seconds(self)
+        if now is not None:
+            self.health.received("image", now)
         try:
             msg = image_from_cdr(serialized)
             stamp = TimeMsg(sec=int(msg.header.stamp.sec), nanosec=int(msg.header.stamp.nanosec))
@@ -189,9 +212,13 @@ class FeatureDetectorNode(Node):
             **{f"rejected: {k}": v for k, v in c.reasons.items()},
             **self.counters,
         }
-        bad = c.rejected + self.counters["callback_errors"]
-        level = DiagnosticStatus.OK if bad == 0 else DiagnosticStatus.WARN
-        self._diagnostics.publish(diagnostic_array(self, "detector", level, "running", values))
+        faults = {"rejected frames": c.rejected + self.counters["callback_errors"]}
+        level, cause, health = assess_health(self, self.health, faults)
+        values |= health
+        values["unknown_parameters"] = ",".join(self.unknown_parameters) or "none"
+        self._diagnostics.publish(
+            diagnostic_array(self, "detector", level, cause or "running", values)
+        )
 
 
 def main(args: list[str] | None = None) -> None:

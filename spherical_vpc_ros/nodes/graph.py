@@ -62,6 +62,61 @@ def scenario_vpc_parameters(settings: VpcSettings, path: Path) -> Path:
     return path
 
 
+def graph_description(graph_file: Path | None = None) -> dict[str, Any]:
+    """config/graph.yaml (or ``graph_file``) as read."""
+    return dict(yaml.safe_load((graph_file or config_dir() / "graph.yaml").read_text()))
+
+
+def profile_names(graph_file: Path | None = None) -> list[str]:
+    """The deployments the graph description names (``sim`` first)."""
+    return list(graph_description(graph_file).get("profiles") or {"sim": {}})
+
+
+def profile_nodes(
+    profile: str, *, bag_dir: Path | None = None, graph_file: Path | None = None
+) -> list[NodeLaunch]:
+    """The processes of a deployment without the simulator (e.g. ``mavros``): the graph's
+    nodes minus ``skip``, with the profile's sim time, parameter files and remaps."""
+    config = config_dir()
+    description = graph_description(graph_file)
+    profiles = description.get("profiles") or {}
+    if profile not in profiles or profile == "sim":
+        raise ValueError(
+            f"profile {profile!r}: onboard profiles are {sorted(set(profiles) - {'sim'})}"
+        )
+    spec = profiles[profile] or {}
+    skip = set(spec.get("skip") or ())
+    extra = tuple(config / p for p in spec.get("params") or ())
+    entries = [e for e in description["nodes"] if e["name"] not in skip]
+    if bag_dir is not None:
+        entries.insert(0, description["record"])
+    out = []
+    for entry in entries:
+        remap = dict(entry.get("remap") or {})
+        remap.update((spec.get("remap") or {}).get(entry["name"]) or {})
+        params = tuple(config / p for p in entry["params"] if "{" not in p) + extra
+        overrides: dict[str, Any] = {}
+        if entry["name"] == "bag_recorder":
+            overrides = _recorder_overrides(entry, bag_dir)
+        out.append(
+            NodeLaunch(
+                entry["name"],
+                entry["executable"],
+                entry["module"],
+                params,
+                remap,
+                bool(spec.get("use_sim_time", True)),
+                overrides,
+            )
+        )
+    return out
+
+
+def _recorder_overrides(entry: dict[str, Any], bag_dir: Path | None) -> dict[str, Any]:
+    typed = [f"{topic}:{msgtype}" for topic, msgtype in entry["topics"].items()]
+    return {"output": str(bag_dir), "typed_topics": "[" + ",".join(f"'{t}'" for t in typed) + "]"}
+
+
 def graph_nodes(
     scenario: Scenario,
     scenario_path: Path,
@@ -73,7 +128,7 @@ def graph_nodes(
 ) -> list[NodeLaunch]:
     """The processes to start for ``scenario`` (the recorder last, if ``bag_dir``)."""
     config = config_dir()
-    description = yaml.safe_load((graph_file or config / "graph.yaml").read_text())
+    description = graph_description(graph_file)
     vpc_file = scenario_vpc_parameters(  # with the camera's coverage (24a) filled in
         avoider_settings(scenario), work_dir / "params" / "vpc_avoider.scenario.yaml"
     )
@@ -119,11 +174,7 @@ def graph_nodes(
         if entry["name"] == "sphere_projector":  # the mount of the camera the sim renders
             params = (*params, projector_file)
         if entry["name"] == "bag_recorder":
-            typed = [f"{topic}:{msgtype}" for topic, msgtype in entry["topics"].items()]
-            overrides = {
-                "output": str(bag_dir),
-                "typed_topics": "[" + ",".join(f"'{t}'" for t in typed) + "]",
-            }
+            overrides = _recorder_overrides(entry, bag_dir)
         out.append(
             NodeLaunch(
                 entry["name"],

@@ -7,12 +7,19 @@ bag is complete and closed), exits non-zero if a node died, and prints the encou
 from the bag with a plot.
 
     svpc_launch --scenario fig5 --out runs/demo
+
+Onboard, ``--profile mavros`` starts the five nodes without the simulator and without sim
+time, connected to MAVROS and a camera driver (``config/graph.yaml``); it runs until Ctrl-C
+or ``--duration`` seconds, then stops every node and exits 0 if none died:
+
+    svpc_launch --profile mavros --duration 8
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import subprocess
@@ -20,7 +27,13 @@ import sys
 import time
 from pathlib import Path
 
-from spherical_vpc_ros.nodes.graph import NodeLaunch, config_dir, graph_nodes
+from spherical_vpc_ros.nodes.graph import (
+    NodeLaunch,
+    config_dir,
+    graph_nodes,
+    profile_names,
+    profile_nodes,
+)
 from spherical_vpc_ros.sim.scenario import load_scenario
 
 
@@ -115,7 +128,38 @@ def new_bag_dir(out: Path) -> Path:
     raise FileExistsError(f"no free bag directory name under {out}")
 
 
+def run_onboard(args: argparse.Namespace) -> int:
+    """Start an onboard profile; run until Ctrl-C or ``--duration``; stop cleanly."""
+    out: Path = args.out
+    bag_dir = new_bag_dir(out) if args.record else None
+    nodes = profile_nodes(args.profile, bag_dir=bag_dir)
+    graph = Graph(nodes, out / "logs")
+    names = ", ".join(n.name for n in nodes)
+    print(f"profile {args.profile}: starting {names}; logs in {out / 'logs'}", flush=True)
+    graph.start()
+    started = time.monotonic()
+    deadline = math.inf if args.duration is None else started + args.duration
+    try:
+        while time.monotonic() < deadline and not graph.died:
+            time.sleep(0.2)
+            graph.check()
+    except KeyboardInterrupt:
+        pass
+    codes = graph.stop()
+    print(f"profile {args.profile} ran {time.monotonic() - started:.1f} s; exit codes {codes}")
+    if graph.died:
+        print(f"nodes that died: {graph.died} (see {out / 'logs'})", file=sys.stderr)
+        return 1
+    unclean = {n: c for n, c in codes.items() if c != 0}
+    if unclean:
+        print(f"nodes that did not stop cleanly: {unclean}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.profile != "sim":
+        return run_onboard(args)
     scenario_path = Path(args.scenario)
     if scenario_path.suffix not in (".yaml", ".yml"):
         from spherical_vpc_ros.sim.report import default_scenario_dir
@@ -195,6 +239,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--real-time-factor", type=float, default=1.0)
     parser.add_argument("--timeout", type=float, default=120.0, help="wall seconds")
     parser.add_argument("--no-record", action="store_true")
+    parser.add_argument(
+        "--profile",
+        default="sim",
+        choices=profile_names(),
+        help="deployment from config/graph.yaml (sim: the simulator; mavros: onboard)",
+    )
+    parser.add_argument(
+        "--duration", type=float, default=None, help="onboard: stop after this many seconds"
+    )
+    parser.add_argument("--record", action="store_true", help="onboard: record a bag too")
     return run(parser.parse_args(argv))
 
 

@@ -37,7 +37,14 @@ from visualization_msgs.msg import MarkerArray
 from spherical_vpc_ros.core.frames import ned_to_enu
 from spherical_vpc_ros.core.state import AircraftState
 from spherical_vpc_ros.nodes import markers
-from spherical_vpc_ros.nodes.common import COMMAND_QOS, LATCHED_QOS, SENSOR_PUB_QOS, spin_node
+from spherical_vpc_ros.nodes.common import (
+    COMMAND_QOS,
+    LATCHED_QOS,
+    SENSOR_PUB_QOS,
+    log_startup,
+    spin_node,
+    unknown_parameters,
+)
 from spherical_vpc_ros.nodes.conversions import (
     array_to_image,
     camera_info_from_model,
@@ -135,7 +142,8 @@ class SimNode(Node):
         self.create_subscription(String, "vpc/mode", self._on_mode, LATCHED_QOS)
         period = self.world.tick_s / float(self._values["real_time_factor"])
         self.create_timer(period, self._on_tick)
-        self.get_logger().info(f"scenario {self.scenario.name}: {self.scenario.description}")
+        unknown_parameters(self)
+        log_startup(self, f"scenario {self.scenario.name}: {self.scenario.description}")
 
     def _on_command(self, msg: JointState) -> None:
         try:

@@ -22,7 +22,7 @@ import math
 import sys
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Imu
@@ -30,14 +30,19 @@ from sensor_msgs.msg import CameraInfo, Imu
 from spherical_vpc_ros.core.camera import CameraModel, mount_rotation
 from spherical_vpc_ros.core.derotation import AttitudeHistory, pixel_to_level_features
 from spherical_vpc_ros.core.errors import ConfigError, GeometryError
+from spherical_vpc_ros.core.health import HealthMonitor
 from spherical_vpc_ros.core.state import FeatureMeasurement
 from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     SENSOR_QOS,
+    assess_health,
+    clock_seconds,
     diagnostic_array,
     diagnostics_timer,
     guarded,
+    log_startup,
     spin_node,
+    unknown_parameters,
 )
 from spherical_vpc_ros.nodes.conversions import (
     camera_from_info,
@@ -78,6 +83,10 @@ SPECS = [
         (0.0, 0.0, 0.0),
         "azimuth, elevation, roll of each named camera's mount, 3 numbers a camera (as mount.*)",
         "rad",
+    ),
+    ParamSpec("expected_imu_hz", 20.0, "IMU rate below half of this is degraded", "Hz", 0.0, 1e4),
+    ParamSpec(
+        "health_window_s", 5.0, "rejections this recent make the node degraded", "s", 0.1, 600.0
     ),
 ]
 
@@ -142,9 +151,14 @@ class SphereProjectorNode(Node):
         self.create_subscription(
             Imu, "imu", guarded(self, self._on_imu, self.counters), SENSOR_QOS
         )
+        self.health = HealthMonitor()
+        self.health.add_input("imu", float(self._values["expected_imu_hz"]))
+        self.health.add_input("detection", 0.0)  # no object, no detection: never judged
+        self.health.add_event("rejected inputs", window_s=float(self._values["health_window_s"]))
         diagnostics_timer(self, self._publish_diagnostics, self.counters)
+        self.unknown_parameters = unknown_parameters(self)
         names = ", ".join(c.name or "(unnamed)" for c in self._inputs)
-        self.get_logger().info(f"projecting detections of {len(self._inputs)} camera(s): {names}")
+        log_startup(self, f"{len(self._inputs)} camera(s): {names}")
 
     def _set_mounts(self, values: dict[str, Any]) -> None:
         for camera, mount in zip(self._inputs, _mounts(values), strict=True):
@@ -165,6 +179,9 @@ class SphereProjectorNode(Node):
         source.info, source.camera = msg, camera
 
     def _on_imu(self, msg: Imu) -> None:
+        now = clock_seconds(self)
+        if now is not None:
+            self.health.received("imu", now)
         try:
             roll, pitch = roll_pitch_from_imu(msg)
         except GeometryError:
@@ -174,6 +191,9 @@ class SphereProjectorNode(Node):
 
     def _on_detection(self, source: CameraInput, msg: PointStamped) -> None:
         self.counters["detections"] += 1
+        now = clock_seconds(self)
+        if now is not None:
+            self.health.received("detection", now)
         if source.info is None:
             self.counters["no_camera_info"] += 1
             return
@@ -207,9 +227,11 @@ class SphereProjectorNode(Node):
 
     def _publish_diagnostics(self) -> None:
         bad = sum(v for k, v in self.counters.items() if k not in ("detections", "published"))
-        level = DiagnosticStatus.OK if bad == 0 else DiagnosticStatus.WARN
+        level, cause, health = assess_health(self, self.health, {"rejected inputs": bad})
+        values = {**self.counters, **health}
+        values["unknown_parameters"] = ",".join(self.unknown_parameters) or "none"
         self._diagnostics.publish(
-            diagnostic_array(self, "projector", level, "running", dict(self.counters))
+            diagnostic_array(self, "projector", level, cause or "running", values)
         )
 
 

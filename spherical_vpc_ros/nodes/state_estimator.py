@@ -17,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import asdict
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -25,16 +25,20 @@ from sensor_msgs.msg import JointState
 
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.estimation import EstimatorSettings, MocapEstimator
+from spherical_vpc_ros.core.health import HealthMonitor
 from spherical_vpc_ros.core.message_fields import odometry_to_mocap
 from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     SENSOR_PUB_QOS,
     SENSOR_QOS,
+    assess_health,
     clock_seconds,
     diagnostic_array,
     diagnostics_timer,
     guarded,
+    log_startup,
     spin_node,
+    unknown_parameters,
 )
 from spherical_vpc_ros.nodes.conversions import (
     command_from_joint_state,
@@ -77,6 +81,12 @@ NODE_SPECS = [
     ParamSpec("use_command_inputs", True, "fuse û's yaw rate and thrust into the model"),
     ParamSpec("frame_id", "odom", "world frame of the published pose"),
     ParamSpec("child_frame_id", "base_stabilized", "frame of the published twist"),
+    ParamSpec(
+        "expected_pose_hz", 20.0, "pose rate below half of this is degraded", "Hz", 0.0, 1e4
+    ),
+    ParamSpec(
+        "health_window_s", 5.0, "rejections this recent make the node degraded", "s", 0.1, 600.0
+    ),
 ]
 
 
@@ -118,7 +128,12 @@ class StateEstimatorNode(Node):
             self.create_subscription(Odometry, "odometry/in", on_odometry, SENSOR_QOS)
         on_command = guarded(self, self._on_command, self.counters)
         self.create_subscription(JointState, "autopilot/command", on_command, COMMAND_QOS)
+        self.health = HealthMonitor()
+        self.health.add_input("pose", float(self._options["expected_pose_hz"]))
+        self.health.add_event("rejected samples", window_s=float(self._options["health_window_s"]))
         diagnostics_timer(self, self._publish_diagnostics, self.counters)
+        self.unknown_parameters = unknown_parameters(self)
+        log_startup(self, f"source {self._options['source']}, EKF on the paper's model")
 
     def _apply(self, settings: EstimatorSettings) -> None:
         # New noise settings take effect on a fresh filter (covariances depend on them).
@@ -137,6 +152,9 @@ class StateEstimatorNode(Node):
         self._fuse(odometry_to_mocap, msg)
 
     def _fuse(self, to_mocap: Callable[[Any], Any], msg: Any) -> None:
+        now = clock_seconds(self)
+        if now is not None:
+            self.health.received("pose", now)
         try:
             sample = to_mocap(msg)
         except GeometryError:
@@ -162,8 +180,10 @@ class StateEstimatorNode(Node):
         c = self.estimator.counters
         values = {**asdict(c), **self.counters}
         bad = sum(v for k, v in values.items() if k not in ("accepted", "resets"))
-        level = DiagnosticStatus.OK if bad == 0 else DiagnosticStatus.WARN
-        self._diagnostics.publish(diagnostic_array(self, "ekf", level, "running", values))
+        level, cause, health = assess_health(self, self.health, {"rejected samples": bad})
+        values |= health
+        values["unknown_parameters"] = ",".join(self.unknown_parameters) or "none"
+        self._diagnostics.publish(diagnostic_array(self, "ekf", level, cause or "running", values))
 
 
 def main(args: list[str] | None = None) -> None:

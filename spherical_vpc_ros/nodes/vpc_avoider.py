@@ -27,8 +27,25 @@ Publishes (each control period Ts, on the node's clock — sim time when ``use_s
     while predicted through a dropout), the reference bearing s* while avoiding (green),
     and the predicted path (blue line strip); each expires after ``marker_lifetime_s``.
     ``/diagnostics`` (diagnostic_msgs/DiagnosticArray), 1 Hz.
-Stale state (older than ``state_timeout_s``) or none: a safe hold command (hover thrust, zero
-yaw rate, zero speed references), counted and reported in diagnostics.
+    ``autopilot/velocity_setpoint`` (geometry_msgs/TwistStamped): the same velocity command
+    for an autopilot, in ``velocity_setpoint_frame``: ``body`` (FLU ``base_stabilized``) or
+    ``local_enu`` (rotated by the estimated yaw into ENU, frame ``world_frame_id``: what
+    MAVROS ``setpoint_velocity/cmd_vel`` takes with its default ``mav_frame``).
+    ``vpc/status`` (std_msgs/String, latched, again every second): unconfigured | ready
+    (configured, no command output: inactive or disabled) | active | degraded (active with
+    an input stale, slow or rejected, or the solver failing) | failed.
+
+Managed (``rclpy.lifecycle``): *configure* builds or loads the compiled solver and creates
+the topics, *activate* starts command output, *deactivate* stops it (nothing is published
+on the command topics while inactive), *cleanup* releases them. ``autostart`` takes the node
+to ``active`` (simulation), ``inactive`` (configured and ready, onboard) or leaves it
+``unconfigured``. ``~/enable`` (std_srvs/SetBool) is the operator's switch on top: disabled,
+nothing is commanded either.
+
+Stale state (older than ``state_timeout_s``) or none, ``on_stale_state``: ``hold`` sends a
+safe hold command (hover thrust, zero yaw rate, zero speed references; the simulation
+default), ``stop`` sends nothing, so that the autopilot's own offboard-loss failsafe acts
+(the onboard default). Either way it is counted, and ``vpc/status`` says degraded.
 """
 
 from __future__ import annotations
@@ -39,15 +56,16 @@ from dataclasses import replace
 from typing import Any
 
 import yaml
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry, Path
-from rclpy.node import Node
 from std_msgs.msg import Float64, Header, Int64MultiArray, MultiArrayDimension, String
 from visualization_msgs.msg import Marker, MarkerArray
 
+from spherical_vpc_ros.core.autopilot import SETPOINT_FRAMES, BodyVelocity, velocity_setpoint
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.frames import enu_quaternion_from_euler_ned
+from spherical_vpc_ros.core.health import HealthMonitor, Level
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
 from spherical_vpc_ros.core.types import FloatArray
 from spherical_vpc_ros.core.vpc.avoider import AvoiderOutput, VpcAvoider
@@ -61,14 +79,21 @@ from spherical_vpc_ros.nodes.common import (
     diagnostic_array,
     diagnostics_timer,
     guarded,
+    log_startup,
     spin_node,
-    waiting_for_clock,
+    unknown_parameters,
 )
 from spherical_vpc_ros.nodes.conversions import (
     feature_from_msg,
     seconds_to_stamp,
     stamp_nanoseconds,
     state_from_odometry,
+)
+from spherical_vpc_ros.nodes.managed import (
+    AUTOSTART,
+    MANAGED_SPECS,
+    STALE_ACTIONS,
+    ManagedCommandNode,
 )
 from spherical_vpc_ros.nodes.params import ParamSpec, declare_parameters, install_validator
 from spherical_vpc_ros.nodes.vpc_avoider_schema import (
@@ -100,7 +125,30 @@ NODE_SPECS = [
         "timer",
         "'timer' (every Ts) or 'feature' (also on each feature, for the lowest latency)",
     ),
+    ParamSpec(
+        "on_stale_state",
+        "hold",
+        "stale or no state: 'hold' (hover-hold command) or 'stop' (no command: the "
+        "autopilot's failsafe acts)",
+    ),
+    ParamSpec(
+        "velocity_setpoint_frame",
+        "body",
+        "frame of autopilot/velocity_setpoint: 'body' (FLU) or 'local_enu' (MAVROS cmd_vel)",
+    ),
+    ParamSpec(
+        "expected_state_hz", 20.0, "state rate below half of this is degraded", "Hz", 0.0, 1e4
+    ),
+    ParamSpec(
+        "health_window_s",
+        5.0,
+        "faults (rejections, solver failures, stale steps) this recent make the node degraded",
+        "s",
+        0.1,
+        600.0,
+    ),
 ]
+NODE_SPECS += MANAGED_SPECS
 
 
 #: Labels of the ``vpc/provenance`` entries (the layout's one dimension label).
@@ -108,13 +156,20 @@ PROVENANCE_FIELDS = "step,step_time_ns,state_stamp_ns,feature_stamp_ns,settings_
 
 
 def _check_node_values(values: dict[str, Any]) -> str | None:
-    if values.get("control_trigger") not in ("timer", "feature"):
-        return f"control_trigger = {values.get('control_trigger')!r}: allowed 'timer' or 'feature'"
+    allowed = {
+        "control_trigger": ("timer", "feature"),
+        "autostart": AUTOSTART,
+        "on_stale_state": STALE_ACTIONS,
+        "velocity_setpoint_frame": SETPOINT_FRAMES,
+    }
+    for name, choices in allowed.items():
+        if values.get(name) not in choices:
+            return f"{name} = {values.get(name)!r}: allowed {', '.join(map(repr, choices))}"
     return None
 
 
-class VpcAvoiderNode(Node):
-    """Thin adapter around :class:`VpcAvoider`."""
+class VpcAvoiderNode(ManagedCommandNode):
+    """Thin adapter around :class:`VpcAvoider`, managed (see the module docstring)."""
 
     def __init__(self) -> None:
         super().__init__("vpc_avoider")
@@ -124,8 +179,9 @@ class VpcAvoiderNode(Node):
         reason = validation_error(values) or _check_node_values(self._node_values)
         if reason is not None:
             raise ValueError(f"invalid parameters: {reason}")
+        self.unknown_parameters = unknown_parameters(self)
         self.settings = settings_from_parameters(values)
-        self.avoider = VpcAvoider(self.settings)  # builds/loads the compiled solver once
+        self.avoider: VpcAvoider | None = None  # built by configure
         self._revision = 0  # settings revision, counted up on every accepted change
         install_validator(self, self._vpc_specs, validation_error, self._apply)
         install_validator(self, NODE_SPECS, _check_node_values, self._node_values.update)
@@ -141,7 +197,31 @@ class VpcAvoiderNode(Node):
             "stale_state_steps": 0,
             "steps": 0,
             "unplottable_plans": 0,
+            "commands_suppressed": 0,
         }
+        window = float(self._node_values["health_window_s"])
+        self.health = HealthMonitor()
+        self.health.add_input("state", float(self._node_values["expected_state_hz"]))
+        self.health.add_input("feature", 0.0)  # no object, no feature: never judged
+        for fault in ("rejected inputs", "solver failures", "stale-state steps", "slow solves"):
+            self.health.add_event(fault, window_s=window)
+        self.health.add_event("callback errors", window_s=window)
+        self._last_mode = ""
+        self._last_step = -float("inf")
+        self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
+        diagnostics_timer(self, self._publish_diagnostics, self.counters)
+        self._start_management(self._node_values, "vpc/status")
+        log_startup(
+            self,
+            f"lifecycle {self.lifecycle_name()}, enabled {self._enabled}, N = "
+            f"{self.settings.solver.horizon}, Ts = {self.settings.solver.sample_time_s} s, "
+            f"stale state → {self._node_values['on_stale_state']}, velocity setpoint "
+            f"{self._node_values['velocity_setpoint_frame']}",
+        )
+
+    # ------------------------------------------------------------ lifecycle
+    def _configure(self) -> list[Any]:
+        self.avoider = VpcAvoider(self.settings)  # builds/loads the compiled solver once
         self._feature_sub = self.create_subscription(
             Vector3Stamped, "feature", guarded(self, self._on_feature, self.counters), SENSOR_QOS
         )
@@ -149,6 +229,9 @@ class VpcAvoiderNode(Node):
             Odometry, "state", guarded(self, self._on_state, self.counters), SENSOR_QOS
         )
         self._setpoint = self.create_publisher(TwistStamped, "vpc/setpoint", COMMAND_QOS)
+        self._velocity = self.create_publisher(
+            TwistStamped, "autopilot/velocity_setpoint", COMMAND_QOS
+        )
         self._thrust = self.create_publisher(WrenchStamped, "vpc/thrust", COMMAND_QOS)
         self._cost = self.create_publisher(Float64, "vpc/cost", COMMAND_QOS)
         self._mode = self.create_publisher(String, "vpc/mode", LATCHED_QOS)
@@ -156,31 +239,51 @@ class VpcAvoiderNode(Node):
         self._markers = self.create_publisher(MarkerArray, "vpc/markers", COMMAND_QOS)
         self._input_stamp = self.create_publisher(Header, "vpc/input_stamp", COMMAND_QOS)
         self._solve_time = self.create_publisher(Float64, "vpc/solve_time_ms", COMMAND_QOS)
-        self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", COMMAND_QOS)
         self._provenance = self.create_publisher(Int64MultiArray, "vpc/provenance", COMMAND_QOS)
         self._provenance_inputs = self.create_publisher(
             String, "vpc/provenance_inputs", LATCHED_QOS
         )
-        self._publish_provenance_inputs()
-        self._last_mode = ""
-        self._last_step = -float("inf")
-        self.create_timer(
+        timer = self.create_timer(
             self.settings.solver.sample_time_s, guarded(self, self._on_timer, self.counters)
         )
-        diagnostics_timer(self, self._publish_diagnostics, self.counters)
-        self.get_logger().info(
-            f"VPC ready (compiled: {self.avoider.solver.compiled}, N = "
-            f"{self.settings.solver.horizon}, Ts = {self.settings.solver.sample_time_s} s)"
-        )
+        self._publish_provenance_inputs()
+        self.get_logger().info(f"VPC ready (compiled: {self.avoider.solver.compiled})")
+        return [
+            self._feature_sub,
+            self._state_sub,
+            self._setpoint,
+            self._velocity,
+            self._thrust,
+            self._cost,
+            self._mode,
+            self._path,
+            self._markers,
+            self._input_stamp,
+            self._solve_time,
+            self._provenance,
+            self._provenance_inputs,
+            timer,
+        ]
+
+    def _on_activated(self) -> None:
+        assert self.avoider is not None
+        # A fresh state machine (same compiled solver): nothing carried over from before.
+        self.avoider = VpcAvoider(self.settings, solver=self.avoider.solver)
+        self._last_mode = ""
+
+    def _release(self) -> None:
+        self.avoider = None
+        self._state = self._feature = None
 
     # ------------------------------------------------------------ parameters
     def _apply(self, values: dict[str, Any]) -> None:
         settings = settings_from_parameters(values)
         self.settings = settings
-        self.avoider.settings = settings
-        self.avoider.solver.update_settings(settings)
         self._revision += 1
-        self._publish_provenance_inputs()
+        if self.avoider is not None:
+            self.avoider.settings = settings
+            self.avoider.solver.update_settings(settings)
+            self._publish_provenance_inputs()
 
     def _publish_provenance_inputs(self) -> None:
         """What a replay needs besides the bag's messages: where the inputs came from and
@@ -213,6 +316,8 @@ class VpcAvoiderNode(Node):
             )
             return
         self.counters["features"] += 1
+        if now is not None:
+            self.health.received("feature", now)
         self._feature = feature
         self._feature_stamp_ns = stamp_nanoseconds(msg.header.stamp)
         if self._node_values["control_trigger"] == "feature":
@@ -223,6 +328,9 @@ class VpcAvoiderNode(Node):
             self._state = state_from_odometry(msg)
             self._state_stamp_ns = stamp_nanoseconds(msg.header.stamp)
             self.counters["states"] += 1
+            now = clock_seconds(self)
+            if now is not None:
+                self.health.received("state", now)
         except GeometryError as error:
             self.counters["states_rejected"] += 1
             self.get_logger().warning(f"state rejected: {error}", throttle_duration_sec=1.0)
@@ -240,6 +348,10 @@ class VpcAvoiderNode(Node):
         self._control_step()
 
     def _control_step(self) -> None:
+        if not self.commanding():  # inactive or disabled: nothing on the command topics
+            self.counters["commands_suppressed"] += 1
+            return
+        assert self.avoider is not None
         now_ns = self.get_clock().now().nanoseconds
         now = now_ns * 1e-9  # the step time, exactly as replay recomputes it
         self._last_step = now
@@ -248,8 +360,11 @@ class VpcAvoiderNode(Node):
         timeout = float(self._node_values["state_timeout_s"])
         if state is None or now - state.time_s > timeout or now < state.time_s - timeout:
             self.counters["stale_state_steps"] += 1
-            self._publish_step_provenance(now_ns, -1)
-            self._publish_hold(now)
+            if self._node_values["on_stale_state"] == "hold":
+                self._publish_step_provenance(now_ns, -1)
+                self._publish_hold(now)
+            else:  # stop: silence, so that the autopilot's offboard-loss failsafe acts
+                self._publish_mode("stopped_no_state")
             return
         self._publish_step_provenance(now_ns, self._state_stamp_ns)
         output = self.avoider.step(replace(state, time_s=now), self._feature)
@@ -264,7 +379,7 @@ class VpcAvoiderNode(Node):
 
     def _publish_hold(self, now: float) -> None:
         hover = self.settings.model.hover_thrust_n
-        self._publish_command(now, hover, 0.0, 0.0, 0.0)
+        self._publish_command(now, hover, 0.0, 0.0, 0.0, yaw=0.0)
         self._publish_mode("hold_no_state")
 
     def _publish_command(
@@ -275,16 +390,21 @@ class VpcAvoiderNode(Node):
         forward: float,
         lateral_frd: float,
         v_down: float = 0.0,
+        *,
+        yaw: float,
     ) -> None:
         stamp = seconds_to_stamp(now)
-        frame = str(self._node_values["frame_id"])
-        setpoint = TwistStamped()
-        setpoint.header.stamp, setpoint.header.frame_id = stamp, frame
-        setpoint.twist.linear.x = forward
-        setpoint.twist.linear.y = -lateral_frd
-        setpoint.twist.linear.z = -v_down
-        setpoint.twist.angular.z = -yaw_rate_frd
-        self._setpoint.publish(setpoint)
+        command = BodyVelocity(forward, lateral_frd, v_down, yaw_rate_frd)
+        self._setpoint.publish(
+            _twist(
+                stamp, str(self._node_values["frame_id"]), velocity_setpoint(command, "body", yaw)
+            )
+        )
+        frame = str(self._node_values["velocity_setpoint_frame"])
+        frame_id = self._node_values["frame_id" if frame == "body" else "world_frame_id"]
+        self._velocity.publish(
+            _twist(stamp, str(frame_id), velocity_setpoint(command, frame, yaw))
+        )
         wrench = WrenchStamped()
         wrench.header.stamp, wrench.header.frame_id = stamp, "base_link"
         wrench.wrench.force.z = thrust
@@ -306,6 +426,7 @@ class VpcAvoiderNode(Node):
             out.forward_speed_ref,
             out.lateral_speed_ref,
             out.v_down_ref,
+            yaw=state.yaw,
         )
         self._cost.publish(Float64(data=float(out.cost)))
         if out.solve is not None:
@@ -380,39 +501,80 @@ class VpcAvoiderNode(Node):
             )
         return MarkerArray(markers=items)
 
+    def _assess(self) -> tuple[Level, str]:
+        """Level and cause from the last ``health_window_s``: inputs and recent faults."""
+        now = clock_seconds(self)
+        if self._configure_error:
+            return Level.ERROR, f"configure failed: {self._configure_error}"
+        if now is None:  # sim time without /clock: the control timer stands still
+            self.get_logger().warning(
+                "use_sim_time is true but no /clock has arrived: no commands are published",
+                throttle_duration_sec=5.0,
+            )
+            return Level.ERROR, "waiting for /clock (use_sim_time is true)"
+        solver = self.avoider.solver.counters.failures if self.avoider is not None else 0
+        rejected = self.counters["features_rejected"] + self.counters["states_rejected"]
+        if self.avoider is not None:
+            rejected += self.avoider.counters.rejected_features
+            rejected += self.avoider.counters.rejected_states
+        last = self.avoider.last_output if self.avoider is not None else None
+        budget = self.settings.solver.sample_time_s
+        slow = int(
+            last is not None and last.solve is not None and last.solve.solve_time_s > budget
+        )
+        self.health.counted("rejected inputs", rejected, now)
+        self.health.counted("solver failures", solver, now)
+        self.health.counted("stale-state steps", self.counters["stale_state_steps"], now)
+        self.health.counted("callback errors", self.counters["callback_errors"], now)
+        self.health.fault("slow solves", now, slow)
+        if not self.commanding():
+            return Level.OK, ""  # inputs are not expected to flow before activation
+        return self.health.assess(now)
+
     def _publish_diagnostics(self) -> None:
-        solver = self.avoider.solver.counters
-        last = self.avoider.last_output
+        level, cause = self._assess()
+        self.publish_status(level)  # the 1 Hz heartbeat
+        now = clock_seconds(self) or 0.0
+        avoider = self.avoider
+        last = avoider.last_output if avoider is not None else None
         solve_ms = (
             last.solve.solve_time_s * 1e3
             if last is not None and last.solve is not None
             else math.nan
         )
-        stale = self.counters["stale_state_steps"]
-        bad = solver.failures + stale + self.counters["callback_errors"]
-        level = DiagnosticStatus.OK if bad == 0 else DiagnosticStatus.WARN
-        message = self.avoider.mode.value
-        if waiting_for_clock(self):  # sim time without /clock: the control timer stands still
-            level, message = DiagnosticStatus.ERROR, "waiting for /clock (use_sim_time is true)"
-            self.get_logger().warning(
-                "use_sim_time is true but no /clock has arrived: no commands are published",
-                throttle_duration_sec=5.0,
-            )
-        values = {
+        message = cause or (avoider.mode.value if avoider is not None else self._last_status)
+        values: dict[str, object] = {
             **self.counters,
-            "mode": self.avoider.mode.value,
-            "solver_failures": solver.failures,
-            "features_rejected_by_avoider": self.avoider.counters.rejected_features,
-            "states_rejected_by_avoider": self.avoider.counters.rejected_states,
-            "engagements": self.avoider.counters.engagements,
-            "side_switches": self.avoider.counters.side_switches,
-            "passed_objects_ignored": self.avoider.counters.passed_ignored,
-            "altitude_guarded_steps": self.avoider.counters.altitude_guarded,
-            "views_given_up": self.avoider.counters.view_given_up,
-            "last_solve_ms": f"{solve_ms:.3f}",
-            "compiled": self.avoider.solver.compiled,
+            **self.management_values(),
+            "unknown_parameters": ",".join(self.unknown_parameters) or "none",
+            **self.health.values(now),
         }
-        self._diagnostics.publish(diagnostic_array(self, "vpc", level, message, values))
+        if avoider is not None:
+            values |= {
+                "mode": avoider.mode.value,
+                "solver_failures": avoider.solver.counters.failures,
+                "features_rejected_by_avoider": avoider.counters.rejected_features,
+                "states_rejected_by_avoider": avoider.counters.rejected_states,
+                "engagements": avoider.counters.engagements,
+                "side_switches": avoider.counters.side_switches,
+                "passed_objects_ignored": avoider.counters.passed_ignored,
+                "altitude_guarded_steps": avoider.counters.altitude_guarded,
+                "views_given_up": avoider.counters.view_given_up,
+                "last_solve_ms": f"{solve_ms:.3f}",
+                "compiled": avoider.solver.compiled,
+            }
+        self._diagnostics.publish(
+            diagnostic_array(self, "vpc", bytes([int(level)]), message, values)
+        )
+
+
+def _twist(stamp: Any, frame_id: str, twist: tuple[float, float, float, float]) -> TwistStamped:
+    """A TwistStamped of (vx, vy, vz, yaw rate about z)."""
+    message = TwistStamped()
+    message.header.stamp, message.header.frame_id = stamp, frame_id
+    message.twist.linear.x, message.twist.linear.y, message.twist.linear.z = twist[:3]
+    message.twist.angular.z = twist[3]
+    return message
 
 
 def main(args: list[str] | None = None) -> None:

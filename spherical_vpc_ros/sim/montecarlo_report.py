@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.integrate import trapezoid
 from scipy.stats import binomtest
 
 #: Object-speed bands (multiples of the aircraft's speed) of the violation-rate plot.
@@ -132,7 +133,7 @@ def stop_roc(rows: list[dict[str, Any]], points: int = 60) -> dict[str, Any] | N
         "epsilon": [float(e) for e in thresholds],
         "true_positive_rate": tpr,
         "false_positive_rate": fpr,
-        "auc": float(np.trapezoid(t, f)),
+        "auc": float(trapezoid(t, f)),
     }
 
 
