@@ -1,6 +1,8 @@
 # Two commands do all set-up on a fresh machine with Python 3.11 and pip:
 #   make demo   – the main job (the paper's fig. 5 avoidance encounter)
 #   make test   – lint + the whole test suite
+#   make test-min – the ROS-free core tests with the oldest supported versions
+#                   (requirements-min.txt: Ubuntu 24.04's apt versions), in .venv-min
 # Both create .venv from the pinned requirements if it is missing or out of date.
 
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
@@ -10,7 +12,12 @@ STAMP := $(VENV)/.installed
 REQS := requirements.txt requirements-ros.txt requirements-dev.txt setup.py
 OUT ?= runs/demo
 
-.PHONY: venv demo demo-sim test lint bench report clean
+MIN_VENV := .venv-min
+MIN_STAMP := $(MIN_VENV)/.installed
+# The tests that need neither rclpy nor messages nor colcon: the ROS-free core.
+CORE_TESTS = $(shell grep -L -E "rclpy|spherical_vpc_ros[.]nodes|_msgs|colcon" test/test_*.py)
+
+.PHONY: venv demo demo-sim test test-min lint bench report clean
 
 venv: $(STAMP)
 
@@ -37,6 +44,15 @@ lint: $(STAMP)
 test: lint
 	$(VENV)/bin/pytest -q
 
+$(MIN_STAMP): requirements-min.txt requirements-dev.txt
+	test -x $(MIN_VENV)/bin/python || $(PYTHON) -m venv $(MIN_VENV)
+	$(MIN_VENV)/bin/python -m pip install --quiet --upgrade pip==24.3.1
+	$(MIN_VENV)/bin/python -m pip install --quiet -r requirements-min.txt -r requirements-dev.txt
+	touch $(MIN_STAMP)
+
+test-min: $(MIN_STAMP)
+	PYTHONPATH=$(CURDIR) $(MIN_VENV)/bin/python -m pytest -q -p no:cacheprovider $(CORE_TESTS)
+
 bench: $(STAMP)
 	$(PY) benchmarks/vpc_solver.py
 
@@ -44,4 +60,4 @@ report: $(STAMP)
 	$(PY) -m spherical_vpc_ros.sim.cli report --out runs/report
 
 clean:
-	rm -rf $(VENV) build install log runs .pytest_cache
+	rm -rf $(VENV) $(MIN_VENV) build install log runs .pytest_cache

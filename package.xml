@@ -11,9 +11,17 @@
   <maintainer email="dev@spherical-vpc-ros.invalid">spherical_vpc_ros developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Every key below resolves on Ubuntu 24.04 (noble) with rosdep: ROS packages, or keys
+       checked against ros/rosdistro rosdep/python.yaml. Python packages without a noble key
+       (numba: its key stops at focal; dask, distributed, pyarrow, mcap, rosbags, pymavlink:
+       none) come from pip: requirements-onboard.txt, see docs/install.md. -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
@@ -27,20 +35,13 @@
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-casadi-pip</exec_depend>
-  <exec_depend>python3-numba</exec_depend>
-  <exec_depend>python3-dask</exec_depend>
-  <exec_depend>python3-distributed</exec_depend>
-  <exec_depend>python3-pyarrow-pip</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>casadi-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>python3-control-pip</test_depend>
+  <test_depend>python-control-pip</test_depend>
   <test_depend>python3-filterpy-pip</test_depend>
-  <test_depend>ament_flake8</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -6,6 +6,26 @@ from setuptools import find_packages, setup
 
 PACKAGE = "spherical_vpc_ros"
 
+# Ranges, not pins: the lower bounds are Ubuntu 24.04's apt versions where apt has the package
+# (numpy, scipy, PyYAML, matplotlib, tqdm) and the oldest tested otherwise — exactly
+# requirements-min.txt, which `make test-min` tests. OpenCV is not listed: apt's
+# python3-opencv and pip's opencv-python-headless are different distributions of one cv2.
+RUNTIME_REQUIRES = [
+    "numpy>=1.26.4,<3",
+    "scipy>=1.11.4",
+    "PyYAML>=6.0.1",
+    "matplotlib>=3.6.3",
+    "tqdm>=4.66.2",
+    "casadi>=3.7.0,<4",
+    "numba>=0.59.1",
+    "dask>=2024.8.0",
+    "distributed>=2024.8.0",
+    "pyarrow>=16.1.0",
+    "mcap>=1.2.1",
+    "rosbags>=0.10.4",
+    "pymavlink>=2.4.41",
+]
+
 setup(
     name=PACKAGE,
     version="0.1.0",
@@ -16,9 +36,11 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
         (f"share/{PACKAGE}/config/profiles", glob("config/profiles/*.yaml")),
+        (f"share/{PACKAGE}/config/rviz", glob("config/rviz/*.rviz")),
+        (f"share/{PACKAGE}/config/foxglove", glob("config/foxglove/*.json")),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
     ],
-    install_requires=["setuptools"],
+    install_requires=["setuptools", *RUNTIME_REQUIRES],
     extras_require={"test": ["pytest", "hypothesis", "control", "filterpy"]},
     zip_safe=True,
     maintainer="spherical_vpc_ros developers",

@@ -3,6 +3,10 @@
 # Generated from the node's schema: python -m spherical_vpc_ros.nodes.schemas
 feature_detector:
   ros__parameters:
+    # image rate below half of this is degraded [Hz] (range 0 … 10000)
+    expected_image_hz: 10.0
+    # rejections this recent make the node degraded [s] (range 0.1 … 600)
+    health_window_s: 5.0
     # sky mask image (nonzero = sky); empty: whole image
     mask_file: ""
     # OpenCV worker threads (1 is fastest at camera resolutions on a small computer shared with other nodes; 0 = OpenCV's default) (range 0 … 64)

@@ -71,6 +71,7 @@ record:
     /camera/feature: geometry_msgs/msg/Vector3Stamped
     /sim/virtual_feature: geometry_msgs/msg/Vector3Stamped
     /sim/object: geometry_msgs/msg/PointStamped
+    /sim/range: std_msgs/msg/Float64
     /sim/truth: nav_msgs/msg/Odometry
     /sim/done: std_msgs/msg/Bool
     /state: nav_msgs/msg/Odometry

@@ -3,8 +3,16 @@
 # Generated from the node's schema: python -m spherical_vpc_ros.nodes.schemas
 lateral_controller:
   ros__parameters:
+    # lifecycle state reached at start: 'active', 'inactive' (configured) or 'unconfigured' (read-only)
+    autostart: "active"
+    # the operator enable (~/enable) at start
+    enabled_at_start: true
+    # setpoint rate below half of this is degraded [Hz] (range 0 … 10000)
+    expected_setpoint_hz: 25.0
     # gravity [m/s^2] (range 1 … 20)
     gravity_mps2: 9.81
+    # faults this recent make the node degraded [s] (range 0.1 … 600)
+    health_window_s: 5.0
     # older state/thrust triggers the level hold [s] (range 0.01 … 10)
     input_timeout_s: 0.2
     # mass (hover thrust = m g) [kg] (range 0.01 … 100)
@@ -13,6 +21,10 @@ lateral_controller:
     max_thrust_ratio: 2.0
     # yaw-rate command limit [rad/s] (range 0.01 … 20)
     max_yaw_rate_radps: 2.0
+    # stale state/thrust: 'hold' (level hover command) or 'stop' (no command)
+    on_stale_input: "hold"
+    # frame of autopilot/attitude_target
+    world_frame_id: "odom"
     lqri:
       # LQR weight on (v − v_ref)^2 [(s/m)^2] (range 1e-09 … 1e+06)
       q_velocity: 4.0

@@ -7,8 +7,12 @@ sphere_projector:
     attitude_tolerance_s: 0.05
     # names of the rig's cameras (topics c/detection, c/camera_info, c/feature); [''] = one camera on detection, camera_info, mounted by mount.* (read-only)
     cameras: [""]
+    # IMU rate below half of this is degraded [Hz] (range 0 … 10000)
+    expected_imu_hz: 20.0
     # frame of the published feature
     frame_id: "base_stabilized"
+    # rejections this recent make the node degraded [s] (range 0.1 … 600)
+    health_window_s: 5.0
     # azimuth, elevation, roll of each named camera's mount, 3 numbers a camera (as mount.*) [rad]
     rig_mounts: [0.0, 0.0, 0.0]
     mount:

@@ -5,8 +5,12 @@ state_estimator:
   ros__parameters:
     # frame of the published twist
     child_frame_id: "base_stabilized"
+    # pose rate below half of this is degraded [Hz] (range 0 … 10000)
+    expected_pose_hz: 20.0
     # world frame of the published pose
     frame_id: "odom"
+    # rejections this recent make the node degraded [s] (range 0.1 … 600)
+    health_window_s: 5.0
     # 'mocap' (PoseStamped) or 'odometry' (nav_msgs/Odometry); fixed at start (read-only)
     source: "mocap"
     # fuse û's yaw rate and thrust into the model

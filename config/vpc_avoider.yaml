@@ -3,18 +3,30 @@
 # Generated from the node's schema: python -m spherical_vpc_ros.nodes.schemas
 vpc_avoider:
   ros__parameters:
+    # lifecycle state reached at start: 'active', 'inactive' (configured) or 'unconfigured' (read-only)
+    autostart: "active"
     # 'timer' (every Ts) or 'feature' (also on each feature, for the lowest latency)
     control_trigger: "timer"
+    # the operator enable (~/enable) at start
+    enabled_at_start: true
+    # state rate below half of this is degraded [Hz] (range 0 … 10000)
+    expected_state_hz: 20.0
     # frame of the published setpoints
     frame_id: "base_stabilized"
+    # faults (rejections, solver failures, stale steps) this recent make the node degraded [s] (range 0.1 … 600)
+    health_window_s: 5.0
     # drawn length of the bearing arrows (the range is unknown) [m] (range 0.01 … 100)
     marker_bearing_length_m: 2.0
     # markers not refreshed for this long vanish [s] (range 0.01 … 60)
     marker_lifetime_s: 0.5
+    # stale or no state: 'hold' (hover-hold command) or 'stop' (no command: the autopilot's failsafe acts)
+    on_stale_state: "hold"
     # publish vpc/markers for RViz
     publish_markers: true
     # state older than this triggers the safe hold [s] (range 0.01 … 10)
     state_timeout_s: 0.2
+    # frame of autopilot/velocity_setpoint: 'body' (FLU) or 'local_enu' (MAVROS cmd_vel)
+    velocity_setpoint_frame: "body"
     # frame of the predicted path
     world_frame_id: "odom"
     avoidance:

@@ -1,4 +1,4 @@
-"""Parameter files and the README stay true to the node schemas."""
+"""Parameter files and docs/parameters.md stay true to the node schemas."""
 
 from __future__ import annotations
 
@@ -37,7 +37,7 @@ def test_shipped_vpc_file_is_valid():
 
 
 def test_readme_documents_every_parameter():
-    readme = (REPO / "README.md").read_text()
+    readme = (REPO / "docs" / "parameters.md").read_text()
     missing = [
         f"{node}: {s.name}"
         for node, specs in SCHEMAS.items()
@@ -48,8 +48,8 @@ def test_readme_documents_every_parameter():
 
 
 def test_readme_parameter_tables_are_generated_from_the_schemas():
-    readme = (REPO / "README.md").read_text()
+    readme = (REPO / "docs" / "parameters.md").read_text()
     assert readme == readme_with_tables(readme), (
         "README parameter tables drifted: run "
-        "python -m spherical_vpc_ros.nodes.schemas --readme README.md"
+        "python -m spherical_vpc_ros.nodes.schemas --readme docs/parameters.md"
     )

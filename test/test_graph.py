@@ -367,3 +367,19 @@ def test_the_recorded_bag_is_zstd_compressed_and_rosbag2_jazzy(demo_run):
     assert {c.compression for c in chunks} == {"zstd"}
     ratio = sum(c.uncompressed_size for c in chunks) / sum(c.compressed_size for c in chunks)
     assert ratio > 1.3  # 1.6 measured (the rendered sky noise does not compress)
+
+
+def test_diagnostics_clear_after_start_up_and_stay_ok_through_the_nominal_run(demo_run):
+    """Levels come from current health: the start-up warnings (no /clock, no input yet)
+    clear, and a nominal encounter — avoiding included — is OK in every node."""
+    out, _, _ = demo_run
+    levels: dict[str, list[int]] = {}
+    for _, _, message in messages(out / "bag", ["/diagnostics"]):
+        for status in message.status:
+            level = status.level[0] if isinstance(status.level, bytes) else int(status.level)
+            levels.setdefault(status.name.split(":")[0], []).append(level)
+    for name in ("vpc_avoider", "lateral_controller", "state_estimator", "sphere_projector"):
+        series = levels[name]
+        assert series[0] > 0, f"{name}: no start-up warning (inputs cannot be there yet)"
+        settled = series[len(series) // 2 :]
+        assert settled and max(settled) == 0, f"{name}: {series}"

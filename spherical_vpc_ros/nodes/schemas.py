@@ -15,6 +15,7 @@ from spherical_vpc_ros.nodes import (
     bag_recorder,
     feature_detector,
     lateral_controller,
+    mavlink_bridge,
     sim_node,
     sphere_projector,
     state_estimator,
@@ -34,6 +35,7 @@ def node_schemas() -> dict[str, list[ParamSpec]]:
         "vpc_avoider": [*vpc_avoider.NODE_SPECS, *vpc_parameter_specs()],
         "lateral_controller": [*lateral_controller.NODE_SPECS, *lateral_controller.lqri_specs()],
         "bag_recorder": bag_recorder.SPECS,
+        "mavlink_bridge": mavlink_bridge.SPECS,
     }
 
 
@@ -105,7 +107,7 @@ def render_markdown(specs: list[ParamSpec]) -> str:
 
 
 def readme_with_tables(readme: str) -> str:
-    """``readme`` with the table under each ``#### `node` `` heading regenerated."""
+    """``readme`` with the table under each ``## `node` `` heading (any level) regenerated."""
     lines = readme.splitlines(keepends=True)
     out: list[str] = []
     i = 0
@@ -113,7 +115,7 @@ def readme_with_tables(readme: str) -> str:
     while i < len(lines):
         out.append(lines[i])
         heading = lines[i]
-        node = heading.split("`")[1] if heading.startswith("#### `") else None
+        node = heading.split("`")[1] if heading.lstrip("#").startswith(" `") else None
         i += 1
         if node in schemas:
             while i < len(lines) and not lines[i].startswith("|"):  # blank line(s)
@@ -127,7 +129,7 @@ def readme_with_tables(readme: str) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Write every node's YAML into the given directory (default ``config``) and, with
-    ``--readme FILE``, regenerate the parameter tables in that README."""
+    ``--readme FILE`` (docs/parameters.md), regenerate the parameter tables in that page."""
     args = sys.argv[1:] if argv is None else argv
     if args[:1] == ["--readme"]:
         path = Path(args[1])

@@ -14,7 +14,8 @@ Subscribes ``autopilot/command`` (sensor_msgs/JointState û) and ``vpc/mode``
 rate), ``camera/image`` (sensor_msgs/Image mono8 from the synthetic sky renderer) and
 ``camera/camera_info`` at the camera rate, ``sim/virtual_feature``
 (geometry_msgs/Vector3Stamped, the paper's virtual point, de-rotated, with noise and delay),
-``sim/object`` (geometry_msgs/PointStamped, ENU truth), ``sim/markers``
+``sim/object`` (geometry_msgs/PointStamped, ENU truth), ``sim/range`` (std_msgs/Float64:
+the true range to the object, m, for plots), ``sim/markers``
 (visualization_msgs/MarkerArray: the object and its safety sphere, known only here),
 ``sim/truth`` (nav_msgs/Odometry) and ``sim/done`` (std_msgs/Bool, latched) when the
 scenario is over.
@@ -25,13 +26,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, Imu, JointState
-from std_msgs.msg import Bool, String
+from std_msgs.msg import Bool, Float64, String
 from visualization_msgs.msg import MarkerArray
 
 from spherical_vpc_ros.core.frames import ned_to_enu
@@ -134,6 +136,7 @@ class SimNode(Node):
             "info": self.create_publisher(CameraInfo, "camera/camera_info", SENSOR_PUB_QOS),
             "feature": self.create_publisher(Vector3Stamped, "sim/virtual_feature", COMMAND_QOS),
             "object": self.create_publisher(PointStamped, "sim/object", COMMAND_QOS),
+            "range": self.create_publisher(Float64, "sim/range", COMMAND_QOS),
             "markers": self.create_publisher(MarkerArray, "sim/markers", COMMAND_QOS),
             "truth": self.create_publisher(Odometry, "sim/truth", COMMAND_QOS),
             "done": self.create_publisher(Bool, "sim/done", LATCHED_QOS),
@@ -225,6 +228,8 @@ class SimNode(Node):
             float(v) for v in ned_to_enu(self.world.object_position())
         )
         self._pubs["object"].publish(obj)
+        distance = np.linalg.norm(self.world.object_position() - truth.position)
+        self._pubs["range"].publish(Float64(data=float(distance)))
         self._pubs["markers"].publish(self._object_markers(stamp, frame))
         if self._started_at is not None:
             self.world.capture_feature(sample.roll, sample.pitch)
