@@ -35,7 +35,73 @@ class Mutation:
 
 
 COVERAGE_TESTS = ("test/test_avoider.py", "test/test_camera_rigs_closed_loop.py")
+MANAGED_TESTS = ("test/test_managed_nodes.py",)
+AUTOPILOT_TESTS = ("test/test_autopilot_outputs.py", "test/test_managed_nodes.py")
 MUTATIONS = [
+    # Flying it on a real vehicle: activation, failsafe, health, outputs, parameters
+    Mutation(
+        "managed_commands_while_inactive",
+        f"{PKG}/nodes/managed.py",
+        "return self._active and self._enabled and self._configured",
+        "return self._configured",
+        MANAGED_TESTS,
+    ),
+    Mutation(
+        "managed_enable_ignored",
+        f"{PKG}/nodes/managed.py",
+        "        self._enabled = bool(request.data)\n",
+        "        self._enabled = True\n",
+        MANAGED_TESTS,
+    ),
+    Mutation(
+        "stale_state_stop_holds",
+        f"{PKG}/nodes/vpc_avoider.py",
+        'if self._node_values["on_stale_state"] == "hold":',
+        "if True:",
+        MANAGED_TESTS,
+    ),
+    Mutation(
+        "health_stale_never_warns",
+        f"{PKG}/core/health.py",
+        "        if age > self.stale_limit_s():",
+        "        if False:",
+        ("test/test_health.py", "test/test_managed_nodes.py"),
+    ),
+    Mutation(
+        "health_faults_never_expire",
+        f"{PKG}/core/health.py",
+        "_drop_before(self._times, now_s - self.window_s)  # faults older than the window expire",
+        "pass",
+        ("test/test_health.py",),
+    ),
+    Mutation(
+        "enu_setpoint_not_rotated",
+        f"{PKG}/core/autopilot.py",
+        "    c, s = math.cos(yaw), math.sin(yaw)",
+        "    c, s = 1.0, 0.0",
+        AUTOPILOT_TESTS,
+    ),
+    Mutation(
+        "mavlink_yaw_rate_sign",
+        f"{PKG}/nodes/mavlink_bridge.py",
+        "BodyVelocity(t.linear.x, -t.linear.y, -t.linear.z, -t.angular.z)",
+        "BodyVelocity(t.linear.x, -t.linear.y, -t.linear.z, t.angular.z)",
+        MANAGED_TESTS,
+    ),
+    Mutation(
+        "unknown_parameters_unreported",
+        f"{PKG}/nodes/common.py",
+        '        if name not in declared and not name.startswith("qos_overrides.")',
+        "        if False",
+        MANAGED_TESTS,
+    ),
+    Mutation(
+        "vehicle_mismatch_ignored",
+        f"{PKG}/nodes/lateral_controller.py",
+        "        if not self.commanding() or self._vehicle_mismatch:",
+        "        if not self.commanding():",
+        MANAGED_TESTS,
+    ),
     # Camera coverage (the avoidance-envelope issue, item 2)
     Mutation(
         "coverage_s_star_not_clipped",

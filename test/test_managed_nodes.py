@@ -273,6 +273,11 @@ def test_mavros_profile_yields_enu_setpoints_after_activation(ros_node, tmp_path
         assert last_setpoint.linear.x == pytest.approx(0.2 * math.sin(yaw), abs=0.02)
         assert last_setpoint.linear.y == pytest.approx(0.2 * math.cos(yaw), abs=0.02)
         assert setpoints.messages[-1].header.frame_id == "map"
+        # MAVROS falls silent: the onboard profile stops the stream (no hover hold)
+        spin_until(ros_node, lambda: False, 0.8)
+        count = len(setpoints.messages)
+        spin_until(ros_node, lambda: False, 1.5)
+        assert len(setpoints.messages) == count, "stale state onboard: nothing to MAVROS"
     finally:
         launcher.send_signal(2)
         output, _ = launcher.communicate(timeout=60)

@@ -24,6 +24,12 @@ class Level(IntEnum):
     ERROR = 2
 
 
+def _drop_before(times: deque[float], oldest: float) -> None:
+    """Drop the times (oldest first) before ``oldest``."""
+    while times and times[0] < oldest:
+        times.popleft()
+
+
 @dataclass
 class RateMonitor:
     """Arrival times of one input over the last ``window_s`` seconds.
@@ -54,8 +60,7 @@ class RateMonitor:
         self._prune(now_s)
 
     def _prune(self, now_s: float) -> None:
-        while self._times and self._times[0] < now_s - self.window_s:
-            self._times.popleft()
+        _drop_before(self._times, now_s - self.window_s)
 
     def rate_hz(self, now_s: float) -> float:
         """Messages per second over the window ending at ``now_s``."""
@@ -107,8 +112,7 @@ class EventWindow:
         self._prune(now_s)
 
     def _prune(self, now_s: float) -> None:
-        while self._times and self._times[0] < now_s - self.window_s:
-            self._times.popleft()
+        _drop_before(self._times, now_s - self.window_s)  # faults older than the window expire
 
     def recent(self, now_s: float) -> int:
         self._prune(now_s)
