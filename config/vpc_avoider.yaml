@@ -92,6 +92,10 @@ vpc_avoider:
       altitude_guard_lead_s: 1.0
       # features stamped further ahead of the state are rejected [s] (range 0 … 60)
       max_feature_lead_s: 0.5
+      # predict each feature from its image stamp to the control time (model + commands)
+      delay_compensation: true
+      # command history kept for the prediction; older features are used as they are [s] (range 0 … 10)
+      max_compensated_delay_s: 0.5
       # camera rig coverage (24a): boxes [σ_min, σ_max, γ_min, γ_max, …] in the level frame, 4 numbers a box; [0, π, −π, π] = the whole sphere (no view constraint) [rad]
       coverage: [0.0, 3.141592654, -3.141592654, 3.141592654]
       # cruise/resume heading loop gain [1/s] (range 0.001 … 100)

@@ -205,6 +205,18 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         0.0,
         60.0,
     ),
+    "avoidance.delay_compensation": (
+        "",
+        "predict each feature from its image stamp to the control time (model + commands)",
+        None,
+        None,
+    ),
+    "avoidance.max_compensated_delay_s": (
+        "s",
+        "command history kept for the prediction; older features are used as they are",
+        0.0,
+        10.0,
+    ),
     "avoidance.coverage": (
         "rad",
         "camera rig coverage (24a): boxes [σ_min, σ_max, γ_min, γ_max, …] in the level frame, "

@@ -65,6 +65,8 @@ COLUMNS = (
     "solve_time_ms",
     "iterations",
     "solve_ok",
+    "sigma_used",
+    "gamma_used",
 )
 MODE_CODES = {Mode.CRUISE: 0, Mode.AVOID: 1, Mode.HOLD: 2, Mode.RESUME: 3}
 
@@ -231,6 +233,7 @@ def _row(
         solve.solve_time_s * 1e3 if solve is not None else np.nan,
         solve.iterations if solve is not None else 0,
         1.0 if solve is not None and solve.ok else (0.0 if solve is not None else np.nan),
+        *(out.feature_now if out.feature_now is not None else (np.nan, np.nan)),
     ]
 
 

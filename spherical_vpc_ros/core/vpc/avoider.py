@@ -39,6 +39,7 @@ from spherical_vpc_ros.core.coverage import CoverageBox, box_for, limited_covera
 from spherical_vpc_ros.core.sphere import reduced_feature_rates
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
 from spherical_vpc_ros.core.vpc.bearing_monitor import BearingMonitor
+from spherical_vpc_ros.core.vpc.delay import DelayCompensator
 from spherical_vpc_ros.core.vpc.reference_choice import (
     WindowSample,
     aft_drift,
@@ -107,6 +108,8 @@ class AvoiderOutput:
     events: tuple[str, ...] = ()
     v_down_ref: float = 0.0  # vertical speed the command aims at (m/s, down): for
     # velocity-setpoint autopilots (predicted v_z in AVOID, altitude hold otherwise)
+    feature_now: tuple[float, float] | None = None  # (σ, γ) the VPC started from: the
+    # feature at the control time (delay-compensated, or propagated through a dropout)
 
 
 @dataclass
@@ -155,6 +158,7 @@ class VpcAvoider:
         self._view: CoverageBox | None = None  # the coverage box this engagement flies in
         self._hold_target: FlightCondition | None = None  # what HOLD flies (see _lost_target)
         self.last_output: AvoiderOutput | None = None
+        self._delay = DelayCompensator(settings.model, a.max_compensated_delay_s)
 
     # ----------------------------------------------------------------- public API
     def step(self, state: AircraftState, feature: FeatureMeasurement | None) -> AvoiderOutput:
@@ -203,6 +207,7 @@ class VpcAvoider:
             output = self._cruise_output(state, events)
         self._last_time = state.time_s
         self.last_output = output
+        self._delay.record(state, output.thrust_n, output.yaw_rate_cmd)
         for event in output.events:
             self.counters.events.append((state.time_s, event))
         return output
@@ -270,7 +275,7 @@ class VpcAvoider:
         predicted = False
         if feature is not None:
             self._last_feature = feature
-            self._predicted = np.array([feature.sigma, feature.gamma])
+            self._predicted = self._feature_now(feature, state)
             self._watch_bearing(state, feature, events)
             if self.mode is Mode.HOLD:
                 self.mode = Mode.AVOID
@@ -301,6 +306,7 @@ class VpcAvoider:
         if predicted:
             self.counters.predicted_features += 1
         x0 = np.array([state.yaw, state.v_down, state.yaw_rate, *self._predicted])
+        feature_now = (float(x0[3]), float(x0[4]))
         if self._view is not None and self.settings.avoidance.reference_mode != "fixed":
             self._let_pass(float(x0[3]), float(x0[4]))  # (a given s* is flown as given)
         self._bound_to_view(x0)
@@ -341,6 +347,7 @@ class VpcAvoider:
             predicted,
             tuple(events),
             v_down_next,
+            feature_now,
         )
 
     def _watch_bearing(
@@ -465,6 +472,13 @@ class VpcAvoider:
         if result is not None:  # keep the J_OPT that triggered the stop in the record
             output = AvoiderOutput(**{**output.__dict__, "cost": result.cost, "solve": result})
         return output
+
+    def _feature_now(self, feature: FeatureMeasurement, state: AircraftState) -> np.ndarray:
+        """(σ, γ) at the control time: the feature predicted over its image delay (the
+        mode logic keeps the measured one, with its image stamp)."""
+        if self.settings.avoidance.delay_compensation:
+            feature = self._delay.predict(feature, state.time_s)
+        return np.array([feature.sigma, feature.gamma])
 
     def _propagate_feature(self, state: AircraftState) -> None:
         """Predict (σ, γ) over the elapsed time with the process model (16)–(17)."""

@@ -226,6 +226,10 @@ class AvoidanceSettings:
     max_altitude_excursion_m: float = 3.0  # nor further than this from the held altitude
     altitude_guard_lead_s: float = 1.0  # the guard acts on the altitude this far ahead too
     max_feature_lead_s: float = 0.5  # features stamped further ahead of the state: rejected
+    # Image-delay compensation (core.vpc.delay): each new feature is predicted from its
+    # image stamp to the control time with the model and the commands issued since.
+    delay_compensation: bool = True
+    max_compensated_delay_s: float = 0.5  # command history kept; older features: as they are
     # Sensor coverage (24a): level-frame boxes [σ_min, σ_max, γ_min, γ_max] (rad, 4 numbers
     # per box, see core.coverage) the camera rig sees; the prediction's σ, γ are bounded to
     # the box that holds the feature and s* is kept inside it. The default box is the whole
@@ -357,6 +361,7 @@ class AvoidanceSettings:
             "rearm_delay_s",
             "engage_window_s",
             "max_feature_lead_s",
+            "max_compensated_delay_s",
         ):
             value = getattr(self, name)
             _require(value >= 0 and math.isfinite(value), f"avoidance.{name}", "≥ 0 s", value)

@@ -1,0 +1,111 @@
+"""Image-delay compensation: a feature seen at the image time, predicted to the control time.
+
+A feature reaches the controller ``d`` seconds after its image was taken (exposure,
+transport, detection). Taken as current, the VPC closes its loop on a line of sight that is
+``d`` old, and while the aircraft turns that is wrong by ω_z·d in γ — the paper names image
+delay as the cause of the oscillation it saw. Here the feature is carried forward over
+``d`` with the process model itself, eqs. (9)–(11) and (16)–(17): from the aircraft's state
+at the image time (the recorded estimate), under the commands the avoider issued since
+(zero-order hold, as the aircraft received them), integrated with RK4. The yaw part of the
+prediction (γ̇ ∋ −ω_z) needs no range and is exact up to the estimate; the translation
+part uses the fixed r* like the VPC, so its error is the model error of (16)–(17).
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections import deque
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from spherical_vpc_ros.core.angles import wrap_scalar
+from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
+from spherical_vpc_ros.core.vpc.model import continuous_model, model_parameter_vector
+from spherical_vpc_ros.core.vpc.settings import ModelSettings
+
+#: Longest RK4 step of the prediction (s): commands change no faster than Ts anyway.
+MAX_STEP_S = 0.02
+
+
+@dataclass(frozen=True)
+class _Sample:
+    """What the aircraft did from ``time_s`` on: its estimate then and the command sent."""
+
+    time_s: float
+    x: tuple[float, float, float]  # ψ, v_z, ω_z of the estimate
+    forward_speed: float
+    command: tuple[float, float]  # u_T (N), u_ω (rad/s, FRD)
+
+
+class DelayCompensator:
+    """Records each control step; predicts delayed features to the current step."""
+
+    def __init__(self, model: ModelSettings, horizon_s: float) -> None:
+        self.model = model
+        self.horizon_s = horizon_s
+        self._samples: deque[_Sample] = deque()
+        self._f = continuous_model()
+        self.predicted = 0  # features carried forward
+        self.too_old = 0  # features older than the recorded history: not predicted
+
+    def record(self, state: AircraftState, thrust_n: float, yaw_rate_cmd: float) -> None:
+        """The step at ``state.time_s``: the estimate used and the command issued."""
+        if self._samples and state.time_s <= self._samples[-1].time_s:
+            self._samples.clear()  # time went back (a replay, a reset): start again
+        x = (state.yaw, state.v_down, state.yaw_rate)
+        self._samples.append(_Sample(state.time_s, x, state.v_forward, (thrust_n, yaw_rate_cmd)))
+        while self._samples and self._samples[0].time_s < state.time_s - self.horizon_s:
+            self._samples.popleft()
+
+    def clear(self) -> None:
+        self._samples.clear()
+
+    def predict(self, feature: FeatureMeasurement, now_s: float) -> FeatureMeasurement:
+        """``feature`` carried from its image time to ``now_s`` (stamped ``now_s``).
+
+        A feature from the future or of now is returned as it is; one older than the
+        recorded history too (counted in ``too_old``)."""
+        delay = now_s - feature.time_s
+        samples = list(self._samples)
+        if delay <= 1e-9:
+            return feature
+        if not samples or samples[0].time_s > feature.time_s + 1e-9:
+            self.too_old += 1
+            return feature
+        times = [s.time_s for s in samples]
+        k = bisect.bisect_right(times, feature.time_s + 1e-9) - 1  # the step in force then
+        first = samples[k]
+        x = np.array([*first.x, feature.sigma, feature.gamma])
+        t = feature.time_s
+        for j in range(k, len(samples)):
+            end = samples[j + 1].time_s if j + 1 < len(samples) else now_s
+            x = self._integrate(x, samples[j], t, min(end, now_s))
+            t = min(end, now_s)
+            if t >= now_s:
+                break
+        self.predicted += 1
+        return replace(
+            feature, time_s=now_s, sigma=float(x[3]), gamma=float(wrap_scalar(float(x[4])))
+        )
+
+    def _integrate(self, x: np.ndarray, sample: _Sample, start: float, end: float) -> np.ndarray:
+        """RK4 of eqs. (9)–(11), (16)–(17) under ``sample``'s command from start to end."""
+        span = end - start
+        if span <= 0.0:
+            return x
+        steps = max(1, int(np.ceil(span / MAX_STEP_S)))
+        h = span / steps
+        u = np.array(sample.command)
+        theta = model_parameter_vector(self.model, sample.forward_speed)
+
+        def f(state: np.ndarray) -> np.ndarray:
+            return np.asarray(self._f(state, u, theta)).ravel()
+
+        for _ in range(steps):
+            k1 = f(x)
+            k2 = f(x + h / 2 * k1)
+            k3 = f(x + h / 2 * k2)
+            k4 = f(x + h * k3)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return x
