@@ -6,7 +6,8 @@ transport, detection). Taken as current, the VPC closes its loop on a line of si
 delay as the cause of the oscillation it saw. Here the feature is carried forward over
 ``d`` with the process model itself, eqs. (9)–(11) and (16)–(17): from the aircraft's state
 at the image time (the recorded estimate), under the commands the avoider issued since
-(zero-order hold, as the aircraft received them), integrated with RK4. The yaw part of the
+(zero-order hold, as the aircraft received them): the aircraft part solved exactly, the
+features integrated with RK4 along it. The yaw part of the
 prediction (γ̇ ∋ −ω_z) needs no range and is exact up to the estimate; the translation
 part uses the fixed r* like the VPC, so its error is the model error of (16)–(17).
 """
@@ -14,18 +15,19 @@ part uses the fixed r* like the VPC, so its error is the model error of (16)–(
 from __future__ import annotations
 
 import bisect
+import math
 from collections import deque
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from spherical_vpc_ros.core.angles import wrap_scalar
+from spherical_vpc_ros.core.sphere import reduced_feature_rates
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
-from spherical_vpc_ros.core.vpc.model import continuous_model, model_parameter_vector
 from spherical_vpc_ros.core.vpc.settings import ModelSettings
 
-#: Longest RK4 step of the prediction (s): commands change no faster than Ts anyway.
-MAX_STEP_S = 0.02
+#: Longest RK4 step of the feature prediction (s): commands change no faster than Ts.
+MAX_STEP_S = 0.04
 
 
 @dataclass(frozen=True)
@@ -45,7 +47,6 @@ class DelayCompensator:
         self.model = model
         self.horizon_s = horizon_s
         self._samples: deque[_Sample] = deque()
-        self._f = continuous_model()
         self.predicted = 0  # features carried forward
         self.too_old = 0  # features older than the recorded history: not predicted
 
@@ -90,22 +91,42 @@ class DelayCompensator:
         )
 
     def _integrate(self, x: np.ndarray, sample: _Sample, start: float, end: float) -> np.ndarray:
-        """RK4 of eqs. (9)–(11), (16)–(17) under ``sample``'s command from start to end."""
+        """Eqs. (9)–(11) and (16)–(17) under ``sample``'s command from ``start`` to ``end``.
+
+        Under a held command the aircraft part is exact: ω_z(t) = u_ω + (ω_0 − u_ω)e^{−λt}
+        (eq. 10), ψ its integral, v_z(t) = v_0 + (g − u_T/m)t (eq. 9). The features follow
+        (16)–(17) along it, integrated with classical RK4 (one step per ``MAX_STEP_S``)."""
         span = end - start
         if span <= 0.0:
             return x
-        steps = max(1, int(np.ceil(span / MAX_STEP_S)))
+        m = self.model
+        lam, r_star, v_x = m.yaw_damping, m.reference_range_m, sample.forward_speed
+        thrust, u_omega = sample.command
+        psi0, vz0, omega0 = float(x[0]), float(x[1]), float(x[2])
+        accel = m.gravity_mps2 - thrust / m.mass_kg
+
+        def omega(t: float) -> float:
+            return u_omega + (omega0 - u_omega) * math.exp(-lam * t)
+
+        def rates(t: float, features: np.ndarray) -> np.ndarray:
+            return reduced_feature_rates(
+                float(features[0]),
+                float(features[1]),
+                v_x=v_x,
+                v_z=vz0 + accel * t,
+                omega_z=omega(t),
+                range_m=r_star,
+            )
+
+        steps = max(1, math.ceil(span / MAX_STEP_S - 1e-9))
         h = span / steps
-        u = np.array(sample.command)
-        theta = model_parameter_vector(self.model, sample.forward_speed)
-
-        def f(state: np.ndarray) -> np.ndarray:
-            return np.asarray(self._f(state, u, theta)).ravel()
-
-        for _ in range(steps):
-            k1 = f(x)
-            k2 = f(x + h / 2 * k1)
-            k3 = f(x + h / 2 * k2)
-            k4 = f(x + h * k3)
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        return x
+        features = x[3:5].astype(float)
+        for k in range(steps):
+            t = k * h
+            k1 = rates(t, features)
+            k2 = rates(t + h / 2, features + h / 2 * k1)
+            k3 = rates(t + h / 2, features + h / 2 * k2)
+            k4 = rates(t + h, features + h * k3)
+            features = features + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        psi = psi0 + u_omega * span + (omega0 - u_omega) * (1 - math.exp(-lam * span)) / lam
+        return np.array([psi, vz0 + accel * span, omega(span), *features])
