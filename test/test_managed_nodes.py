@@ -320,97 +320,99 @@ def test_mavros_profile_runs_for_a_duration_and_exits_cleanly(tmp_path):
     assert not (tmp_path / "logs" / "sim.log").exists()
 
 
-def test_mavlink_bridge_sends_what_pymavlink_decodes(ros_node, node_process):
-    os.environ.setdefault("MAVLINK20", "1")
-    from pymavlink import mavutil
+class MavlinkReceiver:
+    """A UDP socket the bridge sends to, decoded with pymavlink's own parser."""
 
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        sock.settimeout(0.05)
-        port = sock.getsockname()[1]
-        node_process(
-            "spherical_vpc_ros.nodes.mavlink_bridge",
-            "-p",
-            f"url:=udpout:127.0.0.1:{port}",
-            "-p",
-            "heartbeat_hz:=5.0",
-        )
-        feed = StateFeed(ros_node, yaw=math.pi / 2)  # heading east
-        setpoint_pub = ros_node.create_publisher(TwistStamped, "vpc/setpoint", COMMAND_QOS)
-        parser = mavutil.mavlink.MAVLink(None)
-        received: list = []
+    def __init__(self) -> None:
+        os.environ.setdefault("MAVLINK20", "1")
+        from pymavlink import mavutil
 
-        def step():
-            feed()
-            msg = TwistStamped()
-            msg.header.stamp = ros_node.get_clock().now().to_msg()
-            msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z = 0.2, 0.1, 0.3
-            setpoint_pub.publish(msg)
-            try:
-                data, _ = sock.recvfrom(4096)
-                received.extend(parser.parse_buffer(data) or [])
-            except TimeoutError:
-                pass
+        self.mavlink = mavutil.mavlink
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.05)
+        self.url = f"udpout:127.0.0.1:{self.sock.getsockname()[1]}"
+        self.parser = mavutil.mavlink.MAVLink(None)
+        self.received: list = []
 
-        def kinds():
-            return {m.get_type() for m in received}
+    def pump(self) -> None:
+        try:
+            data, _ = self.sock.recvfrom(4096)
+            self.received.extend(self.parser.parse_buffer(data) or [])
+        except TimeoutError:
+            pass
 
-        assert spin_until(
-            ros_node, lambda: {"HEARTBEAT", "SET_POSITION_TARGET_LOCAL_NED"} <= kinds(), 30, step
-        ), kinds()
-    heartbeat = next(m for m in received if m.get_type() == "HEARTBEAT")
-    assert heartbeat.type == mavutil.mavlink.MAV_TYPE_ONBOARD_CONTROLLER
+    def of_type(self, name: str) -> list:
+        return [m for m in self.received if m.get_type() == name]
+
+
+@pytest.fixture
+def mavlink_receiver():
+    receiver = MavlinkReceiver()
+    yield receiver
+    receiver.sock.close()
+
+
+def test_mavlink_bridge_sends_what_pymavlink_decodes(ros_node, node_process, mavlink_receiver):
+    rx = mavlink_receiver
+    node_process(
+        "spherical_vpc_ros.nodes.mavlink_bridge", "-p", f"url:={rx.url}", "-p", "heartbeat_hz:=5.0"
+    )
+    feed = StateFeed(ros_node, yaw=math.pi / 2)  # heading east
+    setpoint_pub = ros_node.create_publisher(TwistStamped, "vpc/setpoint", COMMAND_QOS)
+
+    def step():
+        feed()
+        msg = TwistStamped()
+        msg.header.stamp = ros_node.get_clock().now().to_msg()
+        msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z = 0.2, 0.1, 0.3
+        setpoint_pub.publish(msg)
+        rx.pump()
+
+    assert spin_until(
+        ros_node,
+        lambda: rx.of_type("HEARTBEAT") and rx.of_type("SET_POSITION_TARGET_LOCAL_NED"),
+        30,
+        step,
+    ), {m.get_type() for m in rx.received}
+    heartbeat = rx.of_type("HEARTBEAT")[0]
+    assert heartbeat.type == rx.mavlink.MAV_TYPE_ONBOARD_CONTROLLER
     assert heartbeat.get_srcComponent() == 191
-    target = [m for m in received if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"][-1]
-    assert target.coordinate_frame == mavutil.mavlink.MAV_FRAME_LOCAL_NED
+    target = rx.of_type("SET_POSITION_TARGET_LOCAL_NED")[-1]
+    assert target.coordinate_frame == rx.mavlink.MAV_FRAME_LOCAL_NED
     # FLU (0.2 forward, 0.1 left) heading east → north +0.1, east +0.2; yaw rate FRD −0.3
     assert (target.vx, target.vy, target.vz) == pytest.approx((0.1, 0.2, 0.0), abs=1e-6)
     assert target.yaw_rate == pytest.approx(-0.3)
 
 
-def test_mavlink_bridge_sends_attitude_targets_with_normalised_thrust(ros_node, node_process):
-    os.environ.setdefault("MAVLINK20", "1")
-    from pymavlink import mavutil
-
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        sock.settimeout(0.05)
-        port = sock.getsockname()[1]
-        node_process(
-            "spherical_vpc_ros.nodes.mavlink_bridge",
-            "-p",
-            f"url:=udpout:127.0.0.1:{port}",
-            "-p",
-            "output:=attitude",
-            "-p",
-            "hover_throttle:=0.4",
-        )
-        feed = StateFeed(ros_node, yaw=0.5)
-        command_pub = ros_node.create_publisher(JointState, "autopilot/command", COMMAND_QOS)
-        parser = mavutil.mavlink.MAVLink(None)
-        received: list = []
-
-        def step():
-            feed()
-            stamp = ros_node.get_clock().now().to_msg()
-            command_pub.publish(command_to_joint_state(0.71 * 9.81 * 1.1, 0.2, -0.05, 0.03, stamp))
-            try:
-                data, _ = sock.recvfrom(4096)
-                received.extend(parser.parse_buffer(data) or [])
-            except TimeoutError:
-                pass
-
-        assert spin_until(
-            ros_node,
-            lambda: any(m.get_type() == "SET_ATTITUDE_TARGET" for m in received),
-            30,
-            step,
-        )
-    target = [m for m in received if m.get_type() == "SET_ATTITUDE_TARGET"][-1]
-    assert target.thrust == pytest.approx(0.44, abs=1e-5)  # 1.1 m g at hover throttle 0.4
-    assert target.body_yaw_rate == pytest.approx(0.2)
+def test_mavlink_bridge_sends_attitude_targets_with_normalised_thrust(
+    ros_node, node_process, mavlink_receiver
+):
     from spherical_vpc_ros.core.autopilot import quaternion_ned_from_euler
 
+    rx = mavlink_receiver
+    node_process(
+        "spherical_vpc_ros.nodes.mavlink_bridge",
+        "-p",
+        f"url:={rx.url}",
+        "-p",
+        "output:=attitude",
+        "-p",
+        "hover_throttle:=0.4",
+    )
+    feed = StateFeed(ros_node, yaw=0.5)
+    command_pub = ros_node.create_publisher(JointState, "autopilot/command", COMMAND_QOS)
+
+    def step():
+        feed()
+        stamp = ros_node.get_clock().now().to_msg()
+        command_pub.publish(command_to_joint_state(0.71 * 9.81 * 1.1, 0.2, -0.05, 0.03, stamp))
+        rx.pump()
+
+    assert spin_until(ros_node, lambda: rx.of_type("SET_ATTITUDE_TARGET"), 30, step)
+    target = rx.of_type("SET_ATTITUDE_TARGET")[-1]
+    assert target.thrust == pytest.approx(0.44, abs=1e-5)  # 1.1 m g at hover throttle 0.4
+    assert target.body_yaw_rate == pytest.approx(0.2)
     assert tuple(target.q) == pytest.approx(quaternion_ned_from_euler(0.03, -0.05, 0.5), abs=1e-5)
 
 

@@ -98,18 +98,21 @@ def profile_nodes(
         overrides: dict[str, Any] = {}
         if entry["name"] == "bag_recorder":
             overrides = _recorder_overrides(entry, bag_dir)
-        out.append(
-            NodeLaunch(
-                entry["name"],
-                entry["executable"],
-                entry["module"],
-                params,
-                remap,
-                bool(spec.get("use_sim_time", True)),
-                overrides,
-            )
-        )
+        out.append(_launch(entry, params, remap, bool(spec.get("use_sim_time", True)), overrides))
     return out
+
+
+def _launch(
+    entry: dict[str, Any],
+    params: tuple[Path, ...],
+    remap: dict[str, str],
+    use_sim_time: bool,
+    overrides: dict[str, Any],
+) -> NodeLaunch:
+    """A graph.yaml node entry with its resolved parameter files, remaps and overrides."""
+    return NodeLaunch(
+        entry["name"], entry["executable"], entry["module"], params, remap, use_sim_time, overrides
+    )
 
 
 def _recorder_overrides(entry: dict[str, Any], bag_dir: Path | None) -> dict[str, Any]:
@@ -175,15 +178,6 @@ def graph_nodes(
             params = (*params, projector_file)
         if entry["name"] == "bag_recorder":
             overrides = _recorder_overrides(entry, bag_dir)
-        out.append(
-            NodeLaunch(
-                entry["name"],
-                entry["executable"],
-                entry["module"],
-                params,
-                {k: fill(v) for k, v in (entry.get("remap") or {}).items()},
-                bool(entry.get("use_sim_time", True)),
-                overrides,
-            )
-        )
+        remap = {k: fill(v) for k, v in (entry.get("remap") or {}).items()}
+        out.append(_launch(entry, params, remap, bool(entry.get("use_sim_time", True)), overrides))
     return out
