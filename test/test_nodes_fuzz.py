@@ -19,7 +19,7 @@ from geometry_msgs.msg import (
     Vector3Stamped,
     WrenchStamped,
 )
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Imu, JointState
@@ -138,6 +138,9 @@ def test_vpc_avoider_state_and_feature_inputs(nodes, values, sec, nsec):
 
 @FUZZ
 @given(values=st.lists(ANY_FLOAT, min_size=12, max_size=12), sec=STAMP_SEC, nsec=STAMP_NSEC)
+# Always tried: a good state and setpoint with a negative thrust input (must be rejected, not
+# passed on as a negative thrust command).
+@example(values=[0.0, 0.0, 0.0, 1.0, 0.2, 0.0, -5.0, 0.2, 0.0, 0.0, 0.0, 0.0], sec=5, nsec=0)
 def test_lateral_controller_inputs(nodes, values, sec, nsec):
     node = nodes["lateral"]
     out = Captured(node._command)
