@@ -200,26 +200,29 @@ def test_vpc_avoider_survives_overflow_and_a_future_feature(ros_node, node_proce
         feature_pub.publish(feature_to_msg(feature, "base_stabilized"))
 
     spin_until(ros_node, lambda: len(setpoints.messages) > 5, 20, step=lambda: None)
-    # Overflowing orientation on the state, then a feature stamped 1e6 s ahead.
+
+    def counted(name: str) -> int:
+        return int(_diagnostic_values(diagnostics, "vpc_avoider").get(name, 0))
+
+    # Overflowing orientation on the state (normalised, or rejected: never a crash), then a
+    # feature stamped 1e6 s ahead, repeated (paced, nothing else in between) until the node
+    # has counted it: the inputs are best effort (sensor QoS), so a single message may drop
+    # on a loaded machine.
     bad = state_msg(_now(ros_node))
     bad.pose.pose.orientation.z = bad.pose.pose.orientation.w = 1e200
     state_pub.publish(bad)
     spin_until(ros_node, lambda: False, 0.1)
-    feed(feature_time=_now(ros_node) + 1e6)
-    spin_until(ros_node, lambda: False, 0.1)
+    assert spin_until(
+        ros_node,
+        lambda: counted("features_rejected") >= 1,
+        10,
+        step=paced(lambda: feed(feature_time=_now(ros_node) + 1e6), 0.3),
+    ), _diagnostic_values(diagnostics, "vpc_avoider")
     # Good input after it still engages avoidance: the yaw-rate command turns (≠ 0).
     assert spin_until(
         ros_node, lambda: abs(setpoints.messages[-1].twist.angular.z) > 0.05, 20, step=feed
     )
     assert process.poll() is None
-    assert spin_until(
-        ros_node,
-        lambda: (
-            int(_diagnostic_values(diagnostics, "vpc_avoider").get("features_rejected", 0)) >= 1
-        ),
-        5,
-        step=paced(feed),
-    ), _diagnostic_values(diagnostics, "vpc_avoider")
     assert int(_diagnostic_values(diagnostics, "vpc_avoider")["callback_errors"]) == 0
 
 
