@@ -24,6 +24,7 @@ import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,7 @@ os.environ.setdefault(
 )
 
 import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from sensor_msgs.msg import CameraInfo, Image, Imu  # noqa: E402
@@ -80,6 +82,10 @@ def node_commands(*, mocap: bool, composed: bool) -> list[list[str]]:
     ]
 
 
+#: The detector node's per-stage medians (its diagnostics) printed beside the latency.
+DETECTOR_STAGES = ("arrival_lag_ms_p50", "decode_ms_p50", "detect_ms_p50", "publish_ms_p50")
+
+
 def run_resolution(
     width: int, height: int, seconds: float, logs: Path, *, mocap: bool, composed: bool = False
 ) -> dict[str, float]:
@@ -109,6 +115,7 @@ def run_resolution(
         }
         latencies: list[float] = []
         seen: set[tuple[int, int]] = set()
+        state: dict[str, Any] = {"k": 0, "measuring": False}
 
         def on_stamp(msg: Header) -> None:
             key = (msg.stamp.sec, msg.stamp.nanosec)
@@ -120,6 +127,14 @@ def run_resolution(
 
         node.create_subscription(Header, "vpc/input_stamp", on_stamp, COMMAND_QOS)
         stage: dict[str, list[float]] = {"detection": [], "feature": []}
+        detector_stages: dict[str, str] = {}  # the detector's own per-stage times
+
+        def on_diagnostics(msg: DiagnosticArray) -> None:
+            for status in msg.status:
+                if status.name.startswith("feature_detector") and state["measuring"]:
+                    detector_stages.update({v.key: v.value for v in status.values})
+
+        node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, COMMAND_QOS)
 
         def arrival(name: str, count_key: str):
             def callback(msg) -> None:
@@ -165,7 +180,7 @@ def run_resolution(
         ):
             rclpy.spin_once(node, timeout_sec=0.05)
         time.sleep(2.0)  # solver load in vpc_avoider
-        state = {"k": 0, "measuring": False}
+        state.update(k=0, measuring=False)
 
         def publish_image() -> None:
             t = time.time()
@@ -232,11 +247,16 @@ def run_resolution(
         f"{name}_median_ms": float(np.median(v) * 1e3) if v else math.nan
         for name, v in stage.items()
     }
+
+    def detector_ms(key: str) -> float:
+        return float(detector_stages.get(key, "nan"))
+
     return {
         "median_ms": float(np.median(ms)) if len(ms) else math.nan,
         "p95_ms": float(np.percentile(ms, 95)) if len(ms) else math.nan,
         **counts,
         **stages,
+        **{k: detector_ms(k) for k in DETECTOR_STAGES},
     }
 
 
@@ -264,7 +284,10 @@ def main() -> None:
                     f"{r['p95_ms']:.2f} ms over {r['commands']} commands (median image → "
                     f"detection {r['detection_median_ms']:.2f} ms, → feature "
                     f"{r['feature_median_ms']:.2f} ms); images {r['images']} → detections "
-                    f"{r['detections']} → features {r['features']}",
+                    f"{r['detections']} → features {r['features']}; in the detector node "
+                    f"(medians): arrival {r['arrival_lag_ms_p50']:.2f} ms after the stamp, "
+                    f"decode {r['decode_ms_p50']:.2f}, detect {r['detect_ms_p50']:.2f}, "
+                    f"publish {r['publish_ms_p50']:.2f} ms",
                     flush=True,
                 )
         for width, height in ((640, 480), (1280, 720)):

@@ -270,6 +270,7 @@ def test_sphere_projector_rig_tags_each_camera(ros_node, node_process):
 def test_feature_detector_node(ros_node, node_process):
     process = node_process("spherical_vpc_ros.nodes.feature_detector")
     detections = Inbox(ros_node, PointStamped, "detection")
+    diagnostics = Inbox(ros_node, DiagnosticArray, "/diagnostics")
     image_pub = ros_node.create_publisher(Image, "image", SENSOR_PUB_QOS)
     assert wait_for_subscribers(ros_node, [image_pub])
     renderer = SkyRenderer(SkySettings(horizon_fraction=None), seed=2)
@@ -297,6 +298,19 @@ def test_feature_detector_node(ros_node, node_process):
     count = len(detections.messages)
     assert spin_until(ros_node, lambda: len(detections.messages) > count + 2, 10, step=feed)
     assert process.poll() is None
+    # Where the frame time goes: decode, detect, publish (and the arrival lag) in diagnostics.
+    assert spin_until(
+        ros_node,
+        lambda: any(
+            s.name.startswith("feature_detector")
+            and {"decode_ms_p50", "detect_ms_p95", "publish_ms_p50", "arrival_lag_ms_p50"}
+            <= {v.key for v in s.values}
+            for a in diagnostics.messages
+            for s in a.status
+        ),
+        10,
+        step=feed,
+    )
 
 
 def test_state_estimator_node(ros_node, node_process):

@@ -23,6 +23,7 @@ from sensor_msgs.msg import Image
 
 from spherical_vpc_ros.core.detection import DetectorSettings, PointDetector
 from spherical_vpc_ros.core.health import HealthMonitor
+from spherical_vpc_ros.core.stage_times import StageTimes
 from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     SENSOR_PUB_QOS,
@@ -119,6 +120,7 @@ class FeatureDetectorNode(Node):
         # Raw: the pixels are decoded without a copy (see conversions.image_from_cdr).
         on_image = guarded(self, self._on_image, self.counters)
         self.create_subscription(Image, "image", on_image, SENSOR_QOS, raw=True)
+        self.stage_times = StageTimes()
         self.health = HealthMonitor()
         self.health.add_input("image", float(self._options["expected_image_hz"]))
         self.health.add_event("rejected frames", window_s=float(self._options["health_window_s"]))
@@ -161,28 +163,40 @@ class FeatureDetectorNode(Node):
         cv2.setNumThreads(threads if threads > 0 else -1)  # -1: OpenCV's default pool
 
     def _on_image(self, serialized: bytes) -> None:
+        """receive → decode → detect → publish, each stage timed (diagnostics: ``*_ms_p50``,
+        ``*_ms_p95``; ``arrival_lag`` is the node clock at receipt minus the image stamp)."""
         now = clock_seconds(self)
         if now is not None:
             self.health.received("image", now)
         try:
-            msg = image_from_cdr(serialized)
-            stamp = TimeMsg(sec=int(msg.header.stamp.sec), nanosec=int(msg.header.stamp.nanosec))
-            t = stamp_to_seconds(stamp)
-            array = image_to_array(msg)
+            with self.stage_times.stage("decode"):
+                msg = image_from_cdr(serialized)
+                stamp = TimeMsg(
+                    sec=int(msg.header.stamp.sec), nanosec=int(msg.header.stamp.nanosec)
+                )
+                t = stamp_to_seconds(stamp)
+                array = image_to_array(msg)
         except ValueError as error:
             self.detector.counters.rejected += 1
             self.get_logger().warning(f"image rejected: {error}", throttle_duration_sec=1.0)
             return
+        if now is not None:
+            self.stage_times.record("arrival_lag", now - t)
         mask = (
             self._mask if self._mask is not None and self._mask.shape == array.shape[:2] else None
         )
-        result = self.detector.process(array, msg.encoding, t, mask=mask)
+        with self.stage_times.stage("detect"):
+            result = self.detector.process(array, msg.encoding, t, mask=mask)
         self._last_ms = result.processing_time_s * 1e3
         if result.rejected:
             self.get_logger().warning(
                 f"image rejected: {result.rejected}", throttle_duration_sec=1.0
             )
             return
+        with self.stage_times.stage("publish"):
+            self._publish_result(result, stamp, msg, array)
+
+    def _publish_result(self, result: Any, stamp: TimeMsg, msg: Any, array: np.ndarray) -> None:
         if result.detections:
             d = result.detections[0]
             out = PointStamped()
@@ -211,6 +225,7 @@ class FeatureDetectorNode(Node):
             "track_age": self._last_track[1],
             **{f"rejected: {k}": v for k, v in c.reasons.items()},
             **self.counters,
+            **self.stage_times.summary(),
         }
         faults = {"rejected frames": c.rejected + self.counters["callback_errors"]}
         level, cause, health = assess_health(self, self.health, faults)
