@@ -61,6 +61,13 @@ MUTATIONS = [
         MANAGED_TESTS,
     ),
     Mutation(
+        "slow_solves_uncounted",
+        f"{PKG}/nodes/vpc_avoider.py",
+        '                self.counters["slow_solves"] += 1',
+        "                pass",
+        MANAGED_TESTS,
+    ),
+    Mutation(
         "health_stale_never_warns",
         f"{PKG}/core/health.py",
         "        if age > self.stale_limit_s():",

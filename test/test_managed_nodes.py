@@ -433,3 +433,42 @@ def test_launch_file_profiles_come_from_the_graph_description():
     assert REPO.joinpath("config", "profiles", "mavros.yaml").exists()
     with pytest.raises(ValueError, match="onboard profiles"):
         profile_nodes("sim")
+
+
+def test_every_solve_over_the_control_period_counts_as_slow(ros_node):
+    """The solve-time budget is judged on every solve (not on the one that happens to be
+    the last when diagnostics run): each slow solve is counted and makes the node degraded."""
+    from dataclasses import replace
+
+    from spherical_vpc_ros.core.state import FeatureMeasurement
+    from spherical_vpc_ros.nodes.conversions import feature_to_msg
+    from spherical_vpc_ros.nodes.vpc_avoider import VpcAvoiderNode
+
+    node = VpcAvoiderNode()
+    try:
+        solver = node.avoider.solver
+        solve, calls = solver.solve, {"n": 0, "slow": 0}
+
+        def timed(*args, **kwargs):  # every other solve reported as taking a whole second
+            calls["n"] += 1
+            result = solve(*args, **kwargs)
+            if calls["n"] % 2:
+                calls["slow"] += 1
+                return replace(result, solve_time_s=1.0)
+            return result
+
+        solver.solve = timed
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline:
+            t = node.get_clock().now().nanoseconds * 1e-9
+            state = AircraftState(t, np.array([0.0, 0.0, -1.0]), v_forward=0.2)
+            node._on_state(state_to_odometry(state, frame_id="odom", child_frame_id="base_link"))
+            node._on_feature(feature_to_msg(FeatureMeasurement(t, 1.3, 0.14), "base_stabilized"))
+            node._control_step()
+            time.sleep(0.04)
+        assert calls["slow"] >= 3, calls  # the avoider engaged and solved
+        assert node.counters["slow_solves"] == calls["slow"]
+        level, cause = node._assess()
+        assert level == 1 and "slow solves" in cause
+    finally:
+        node.destroy_node()

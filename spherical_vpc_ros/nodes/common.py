@@ -20,7 +20,7 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
-from spherical_vpc_ros.core.health import HealthMonitor
+from spherical_vpc_ros.core.health import HealthMonitor, Level
 
 #: Subscriptions to camera, IMU, mocap and state streams.
 SENSOR_QOS = qos_profile_sensor_data
@@ -41,13 +41,13 @@ LATCHED_QOS = QoSProfile(
 
 
 def diagnostic_array(
-    node: Node, name: str, level: bytes, message: str, values: Mapping[str, object]
+    node: Node, name: str, level: bytes | Level, message: str, values: Mapping[str, object]
 ) -> DiagnosticArray:
     """A one-status DiagnosticArray stamped with the node's clock."""
     array = DiagnosticArray()
     array.header.stamp = node.get_clock().now().to_msg()
     status = DiagnosticStatus(
-        level=level,
+        level=bytes([int(level)]) if isinstance(level, Level) else level,
         name=f"{node.get_name()}: {name}",
         message=message,
         hardware_id=node.get_fully_qualified_name(),
@@ -105,17 +105,17 @@ def clock_seconds(node: Node) -> float | None:
 
 def assess_health(
     node: Node, health: HealthMonitor, fault_totals: Mapping[str, int]
-) -> tuple[bytes, str, dict[str, str]]:
+) -> tuple[Level, str, dict[str, str]]:
     """Diagnostics level, cause and values now: ``fault_totals`` (cumulative counters by
     fault kind) are turned into recent faults, inputs judged by rate and age. ERROR while
     sim time has no /clock (nothing can be judged then)."""
     now = clock_seconds(node)
     if now is None:
-        return DiagnosticStatus.ERROR, "waiting for /clock (use_sim_time is true)", {}
+        return Level.ERROR, "waiting for /clock (use_sim_time is true)", {}
     for name, total in fault_totals.items():
         health.counted(name, total, now)
     level, cause = health.assess(now)
-    return bytes([int(level)]), cause, health.values(now)
+    return level, cause, health.values(now)
 
 
 def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:

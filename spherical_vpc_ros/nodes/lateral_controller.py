@@ -44,6 +44,7 @@ from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     LATCHED_QOS,
     SENSOR_QOS,
+    assess_health,
     clock_seconds,
     diagnostic_array,
     diagnostics_timer,
@@ -289,19 +290,19 @@ class LateralControllerNode(ManagedCommandNode):
         self._attitude.publish(target)
 
     def _assess(self) -> tuple[Level, str]:
-        now = clock_seconds(self)
         if self._configure_error:
             return Level.ERROR, f"configure failed: {self._configure_error}"
         if self._vehicle_mismatch:
             return Level.ERROR, f"vehicle disagrees with vpc_avoider: {self._vehicle_mismatch}"
-        if now is None:
-            return Level.ERROR, "waiting for /clock (use_sim_time is true)"
-        self.health.counted("held commands", self.counters["held"], now)
-        self.health.counted("rejected inputs", self.counters["rejected"], now)
-        self.health.counted("callback errors", self.counters["callback_errors"], now)
-        if not self.commanding():
-            return Level.OK, ""
-        return self.health.assess(now)
+        faults = {
+            "held commands": self.counters["held"],
+            "rejected inputs": self.counters["rejected"],
+            "callback errors": self.counters["callback_errors"],
+        }
+        level, cause, _ = assess_health(self, self.health, faults)
+        if level < Level.ERROR and not self.commanding():
+            return Level.OK, ""  # inputs are not expected to flow before activation
+        return level, cause
 
     def _publish_diagnostics(self) -> None:
         level, cause = self._assess()
@@ -314,9 +315,7 @@ class LateralControllerNode(ManagedCommandNode):
             **self.health.values(now),
         }
         self._diagnostics.publish(
-            diagnostic_array(
-                self, "lqri", bytes([int(level)]), cause or self.lifecycle_name(), values
-            )
+            diagnostic_array(self, "lqri", level, cause or self.lifecycle_name(), values)
         )
 
 

@@ -185,9 +185,7 @@ class MavlinkBridgeNode(Node):
             "unknown_parameters": ",".join(self.unknown_parameters) or "none",
         }
         self._diagnostics.publish(
-            diagnostic_array(
-                self, "mavlink", bytes([int(level)]), cause or str(self._values["url"]), values
-            )
+            diagnostic_array(self, "mavlink", level, cause or str(self._values["url"]), values)
         )
 
     def destroy_node(self) -> None:

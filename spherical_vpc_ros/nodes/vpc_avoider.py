@@ -75,6 +75,7 @@ from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     LATCHED_QOS,
     SENSOR_QOS,
+    assess_health,
     clock_seconds,
     diagnostic_array,
     diagnostics_timer,
@@ -82,6 +83,7 @@ from spherical_vpc_ros.nodes.common import (
     log_startup,
     spin_node,
     unknown_parameters,
+    waiting_for_clock,
 )
 from spherical_vpc_ros.nodes.conversions import (
     feature_from_msg,
@@ -198,6 +200,7 @@ class VpcAvoiderNode(ManagedCommandNode):
             "steps": 0,
             "unplottable_plans": 0,
             "commands_suppressed": 0,
+            "slow_solves": 0,  # solves that took longer than Ts (the control period)
         }
         window = float(self._node_values["health_window_s"])
         self.health = HealthMonitor()
@@ -431,6 +434,8 @@ class VpcAvoiderNode(ManagedCommandNode):
         self._cost.publish(Float64(data=float(out.cost)))
         if out.solve is not None:
             self._solve_time.publish(Float64(data=out.solve.solve_time_s * 1e3))
+            if out.solve.solve_time_s > self.settings.solver.sample_time_s:
+                self.counters["slow_solves"] += 1
         self._publish_mode(out.mode.value)
         for event in out.events:
             self.get_logger().info(f"t = {out.time_s:.2f} s: {event}")
@@ -503,33 +508,29 @@ class VpcAvoiderNode(ManagedCommandNode):
 
     def _assess(self) -> tuple[Level, str]:
         """Level and cause from the last ``health_window_s``: inputs and recent faults."""
-        now = clock_seconds(self)
         if self._configure_error:
             return Level.ERROR, f"configure failed: {self._configure_error}"
-        if now is None:  # sim time without /clock: the control timer stands still
+        if waiting_for_clock(self):  # sim time without /clock: the control timer stands still
             self.get_logger().warning(
                 "use_sim_time is true but no /clock has arrived: no commands are published",
                 throttle_duration_sec=5.0,
             )
-            return Level.ERROR, "waiting for /clock (use_sim_time is true)"
         solver = self.avoider.solver.counters.failures if self.avoider is not None else 0
         rejected = self.counters["features_rejected"] + self.counters["states_rejected"]
         if self.avoider is not None:
             rejected += self.avoider.counters.rejected_features
             rejected += self.avoider.counters.rejected_states
-        last = self.avoider.last_output if self.avoider is not None else None
-        budget = self.settings.solver.sample_time_s
-        slow = int(
-            last is not None and last.solve is not None and last.solve.solve_time_s > budget
-        )
-        self.health.counted("rejected inputs", rejected, now)
-        self.health.counted("solver failures", solver, now)
-        self.health.counted("stale-state steps", self.counters["stale_state_steps"], now)
-        self.health.counted("callback errors", self.counters["callback_errors"], now)
-        self.health.fault("slow solves", now, slow)
-        if not self.commanding():
+        faults = {
+            "rejected inputs": rejected,
+            "solver failures": solver,
+            "stale-state steps": self.counters["stale_state_steps"],
+            "slow solves": self.counters["slow_solves"],
+            "callback errors": self.counters["callback_errors"],
+        }
+        level, cause, _ = assess_health(self, self.health, faults)
+        if level < Level.ERROR and not self.commanding():
             return Level.OK, ""  # inputs are not expected to flow before activation
-        return self.health.assess(now)
+        return level, cause
 
     def _publish_diagnostics(self) -> None:
         level, cause = self._assess()
@@ -563,9 +564,7 @@ class VpcAvoiderNode(ManagedCommandNode):
                 "last_solve_ms": f"{solve_ms:.3f}",
                 "compiled": avoider.solver.compiled,
             }
-        self._diagnostics.publish(
-            diagnostic_array(self, "vpc", bytes([int(level)]), message, values)
-        )
+        self._diagnostics.publish(diagnostic_array(self, "vpc", level, message, values))
 
 
 def _twist(stamp: Any, frame_id: str, twist: tuple[float, float, float, float]) -> TwistStamped:
