@@ -91,8 +91,8 @@ MUTATIONS = [
     Mutation(
         "mavlink_yaw_rate_sign",
         f"{PKG}/nodes/mavlink_bridge.py",
-        "BodyVelocity(t.linear.x, -t.linear.y, -t.linear.z, -t.angular.z)",
-        "BodyVelocity(t.linear.x, -t.linear.y, -t.linear.z, t.angular.z)",
+        "BodyVelocity.from_flu(t.linear.x, t.linear.y, t.linear.z, t.angular.z)",
+        "BodyVelocity.from_flu(t.linear.x, t.linear.y, t.linear.z, -t.angular.z)",
         MANAGED_TESTS,
     ),
     Mutation(

@@ -38,6 +38,7 @@ import yaml
 from spherical_vpc_ros.bag.reader import messages, topic_counts
 from spherical_vpc_ros.bag.typestore import jazzy_typestore
 from spherical_vpc_ros.bag.writer import BagWriter
+from spherical_vpc_ros.core.autopilot import BodyVelocity, body_flu
 from spherical_vpc_ros.core.camera import CameraModel, mount_rotation
 from spherical_vpc_ros.core.derotation import AttitudeHistory, pixel_to_level_features
 from spherical_vpc_ros.core.detection import DetectorSettings, PointDetector
@@ -208,11 +209,11 @@ class _Out:
     def commands(
         self, log_ns: int, t_ns: int, setpoint: tuple[float, ...], thrust: float, mode: str | None
     ) -> None:
-        forward, lateral_frd, v_down, yaw_rate_frd = setpoint
+        x, y, z, yaw_rate_up = body_flu(BodyVelocity(*setpoint))  # (f, r, d, ω FRD) → FLU
         twist = self._msg(
             "geometry_msgs/msg/Twist",
-            linear=self.vector3(forward, -lateral_frd, -v_down),
-            angular=self.vector3(0.0, 0.0, -yaw_rate_frd),
+            linear=self.vector3(x, y, z),
+            angular=self.vector3(0.0, 0.0, yaw_rate_up),
         )
         self.write(
             "setpoint",

@@ -42,6 +42,11 @@ class BodyVelocity:
     down: float
     yaw_rate_frd: float
 
+    @classmethod
+    def from_flu(cls, x: float, y: float, z: float, yaw_rate_up: float) -> BodyVelocity:
+        """From a ``base_stabilized`` (FLU) twist: the inverse of :func:`body_flu`."""
+        return cls(x, -y, -z, -yaw_rate_up)
+
 
 def body_to_local_ned(command: BodyVelocity, yaw: float) -> tuple[float, float, float]:
     """(north, east, down) velocity for an aircraft heading ``yaw`` (rad, from north to

@@ -34,6 +34,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from spherical_vpc_ros.core.autopilot import BodyVelocity
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.frames import enu_quaternion_from_euler_ned
 from spherical_vpc_ros.core.health import HealthMonitor, Level
@@ -254,7 +255,9 @@ class LateralControllerNode(ManagedCommandNode):
         if not self.commanding() or self._vehicle_mismatch:
             self.counters["suppressed"] += 1
             return
-        setpoint = (msg.twist.linear.x, -msg.twist.linear.y, -msg.twist.angular.z)  # → FRD
+        t = msg.twist
+        frd = BodyVelocity.from_flu(t.linear.x, t.linear.y, t.linear.z, t.angular.z)
+        setpoint = (frd.forward, frd.right, frd.yaw_rate_frd)
         command = autopilot_command(
             self.controller,
             stamp_to_seconds(msg.header.stamp),

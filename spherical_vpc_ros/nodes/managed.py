@@ -13,7 +13,7 @@ or faults are recent) | failed (configuration failed, no clock, or inputs that d
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from typing import Any
 
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -118,15 +118,11 @@ class ManagedCommandNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def _destroy_entities(self) -> None:
-        destroyers: list[tuple[type, Callable[[Any], Any]]] = [
-            (Timer, self.destroy_timer),
-            (Subscription, self.destroy_subscription),
-        ]
         for entity in self._entities:
-            for kind, destroy in destroyers:
-                if isinstance(entity, kind):
-                    destroy(entity)
-                    break
+            if isinstance(entity, Timer):
+                self.destroy_timer(entity)
+            elif isinstance(entity, Subscription):
+                self.destroy_subscription(entity)
             else:
                 self.destroy_publisher(entity)
         self._entities = []

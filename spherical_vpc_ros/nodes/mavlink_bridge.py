@@ -149,7 +149,7 @@ class MavlinkBridgeNode(Node):
         if yaw is None and self._values["velocity_frame"] == "local_ned":
             self.counters["stale"] += 1  # no heading to rotate by: send nothing
             return
-        command = BodyVelocity(t.linear.x, -t.linear.y, -t.linear.z, -t.angular.z)
+        command = BodyVelocity.from_flu(t.linear.x, t.linear.y, t.linear.z, t.angular.z)
         self.link.velocity(command, yaw or 0.0, str(self._values["velocity_frame"]))
         self.counters["sent"] += 1
 

@@ -59,9 +59,6 @@ class DelayCompensator:
         while self._samples and self._samples[0].time_s < state.time_s - self.horizon_s:
             self._samples.popleft()
 
-    def clear(self) -> None:
-        self._samples.clear()
-
     def predict(self, feature: FeatureMeasurement, now_s: float) -> FeatureMeasurement:
         """``feature`` carried from its image time to ``now_s`` (stamped ``now_s``).
 
