@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from spherical_vpc_ros.core.angles import angle_diff, wrap_to_pi
+from spherical_vpc_ros.core.angles import angle_diff, wrap_scalar, wrap_to_pi
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.frames import (
     enu_quaternion_from_euler_ned,
@@ -38,6 +38,16 @@ def test_wrap_interval_and_equivalence(a):
 def test_wrap_keeps_plus_pi():
     assert float(wrap_to_pi(math.pi)) == pytest.approx(math.pi)
     assert float(wrap_to_pi(-math.pi)) == pytest.approx(math.pi)
+    assert wrap_scalar(-math.pi) == pytest.approx(math.pi)
+    assert math.isnan(wrap_scalar(math.nan))
+
+
+@given(st.floats(-1e3, 1e3, allow_nan=False))
+def test_scalar_wrap_is_the_array_wrap(a):
+    """The float form used on hot paths gives the array form's value, bit for bit."""
+    w = wrap_scalar(a)
+    assert w == float(wrap_to_pi(a))
+    assert -math.pi < w <= math.pi
 
 
 def test_angle_diff_short_way_across_pi():

@@ -209,3 +209,18 @@ def test_one_sample_matches_filterpy_with_a_finite_difference_jacobian(yaw_rate_
     oracle.update(z, lambda _x: H, lambda x: H @ x)
     np.testing.assert_allclose(estimator.ekf.x, oracle.x, rtol=0, atol=1e-9)
     np.testing.assert_allclose(estimator.ekf.P, oracle.P, rtol=1e-6, atol=1e-12)
+
+
+def test_covariance_inverse_matches_numpy_and_refuses_an_indefinite_matrix():
+    """The Cholesky inverse written out for the 4×4 innovation covariance S."""
+    from spherical_vpc_ros.core.ekf_kernels import _inverse_spd
+
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 4, 8):
+        A = rng.normal(size=(n, n))
+        S = A @ A.T + 0.1 * np.eye(n)
+        np.testing.assert_allclose(_inverse_spd(S) @ S, np.eye(n), atol=1e-9)
+        np.testing.assert_allclose(_inverse_spd(S), np.linalg.inv(S), rtol=1e-9, atol=1e-12)
+    indefinite = np.array([[1.0, 2.0], [2.0, 1.0]])
+    assert np.isnan(_inverse_spd(indefinite)).all()
+    assert np.isnan(_inverse_spd(np.full((3, 3), np.nan))).all()

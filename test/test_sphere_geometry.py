@@ -12,13 +12,19 @@ from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
 from spherical_vpc_ros.core.angles import angle_diff
-from spherical_vpc_ros.core.derotation import derotate, level_from_body, rerotate
+from spherical_vpc_ros.core.derotation import (
+    derotate,
+    level_from_body,
+    rerotate,
+    rotate_level_from_body,
+)
 from spherical_vpc_ros.core.errors import GeometryError
 from spherical_vpc_ros.core.sphere import (
     bearing_to_features,
     features_to_bearing,
     point_jacobian,
     reduced_feature_rates,
+    vector_to_features,
 )
 from spherical_vpc_ros.core.spiral import (
     growth_per_revolution,
@@ -113,11 +119,24 @@ def test_derotation_against_scipy_rotation(roll, pitch, yaw, X, Y, Z):
     assert np.allclose(back, bearing_body / np.linalg.norm(bearing_body), atol=1e-9)
 
 
+@given(st.floats(-1.5, 1.5), st.floats(-1.5, 1.5), coord, coord, coord)
+def test_scalar_rotation_is_the_matrix_and_its_transpose(roll, pitch, x, y, z):
+    R = level_from_body(roll, pitch)
+    v = np.array([x, y, z])
+    np.testing.assert_allclose(rotate_level_from_body(roll, pitch, x, y, z), R @ v, atol=1e-12)
+    back = rotate_level_from_body(roll, pitch, x, y, z, inverse=True)
+    np.testing.assert_allclose(back, R.T @ v, atol=1e-12)
+    assume(math.hypot(x, y) > 1e-3)
+    np.testing.assert_array_equal(vector_to_features(x, y, z), bearing_to_features(v))
+
+
 def test_level_rotation_is_a_rotation_and_refuses_nan():
     R = level_from_body(0.3, -0.2)
     assert np.allclose(R @ R.T, np.eye(3)) and np.linalg.det(R) == pytest.approx(1.0)
     with pytest.raises(GeometryError):
         level_from_body(np.nan, 0.0)
+    with pytest.raises(GeometryError):
+        rotate_level_from_body(0.0, np.inf, 1.0, 0.0, 0.0)
 
 
 @pytest.mark.parametrize(

@@ -24,8 +24,10 @@ def wrap_to_pi(angle: ArrayLike) -> FloatArray:
 
 
 def wrap_scalar(angle: float) -> float:
-    """:func:`wrap_to_pi` for one float, without numpy's per-call overhead (EKF hot path)."""
-    return math.atan2(math.sin(angle), math.cos(angle))
+    """:func:`wrap_to_pi` for one float (the same formula), without numpy's per-call
+    overhead: the EKF and the avoider's hot paths."""
+    wrapped = (angle + math.pi) % (2.0 * math.pi) - math.pi
+    return wrapped + 2.0 * math.pi if wrapped <= -math.pi else wrapped
 
 
 def wrap_symbolic(angle: Any) -> Any:

@@ -30,6 +30,27 @@ def level_from_body(roll: float, pitch: float) -> Rotation3:
     return np.array([[cp, sp * sr, sp * cr], [0.0, cr, -sr], [-sp, cp * sr, cp * cr]])
 
 
+def rotate_level_from_body(
+    roll: float, pitch: float, x: float, y: float, z: float, *, inverse: bool = False
+) -> tuple[float, float, float]:
+    """R_level_body · (x, y, z) in scalar math (or R_level_bodyᵀ · v with ``inverse``): the
+    one-vector form of :func:`level_from_body`, for the simulator's per-frame sensor."""
+    if not (math.isfinite(roll) and math.isfinite(pitch)):
+        raise GeometryError("roll and pitch must be finite")
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    if inverse:  # rows of Rᵀ = columns of R
+        return (
+            cp * x - sp * z,
+            sp * sr * x + cr * y + cp * sr * z,
+            sp * cr * x - sr * y + cp * cr * z,
+        )
+    return (
+        cp * x + sp * sr * y + sp * cr * z,
+        cr * y - sr * z,
+        -sp * x + cp * sr * y + cp * cr * z,
+    )
+
+
 def derotate(bearing_body: ArrayLike, roll: float, pitch: float) -> Feature:
     """Conical-angle features (σ, γ) in the level frame of body bearing(s) (…, 3)."""
     b = np.asarray(bearing_body, dtype=np.float64)

@@ -46,6 +46,43 @@ def _mul(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def _inverse_spd(S: np.ndarray) -> np.ndarray:
+    """S⁻¹ of a small symmetric positive-definite S via Cholesky S = L Lᵀ (loops: LAPACK's
+    call overhead is most of the cost at 4×4). All NaN when S is not positive definite."""
+    n = S.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        d = S[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:  # also NaN
+            return np.full((n, n), np.nan)
+        L[j, j] = math.sqrt(d)
+        for i in range(j + 1, n):
+            v = S[i, j]
+            for k in range(j):
+                v -= L[i, k] * L[j, k]
+            L[i, j] = v / L[j, j]
+    # L⁻¹ by forward substitution, then S⁻¹ = L⁻ᵀ L⁻¹.
+    L_inv = np.zeros((n, n))
+    for j in range(n):
+        L_inv[j, j] = 1.0 / L[j, j]
+        for i in range(j + 1, n):
+            v = 0.0
+            for k in range(j, i):
+                v -= L[i, k] * L_inv[k, j]
+            L_inv[i, j] = v / L[i, i]
+    out = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i, n):
+            v = 0.0
+            for k in range(j, n):
+                v += L_inv[k, i] * L_inv[k, j]
+            out[i, j] = out[j, i] = v
+    return out
+
+
+@njit(cache=True)
 def _sandwich(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """A @ B @ Aᵀ."""
     return _mul(_mul(A, B), A.T.copy())
@@ -125,15 +162,32 @@ def fuse(
     ``gate`` or is NaN.
     """
     H = measurement_matrix()
-    y = z - H @ x
+    # H picks states, so H x, H P Hᵀ, yᵀS⁻¹y and K y are written as loops (numba's BLAS
+    # calls cost more than these 4×8 products).
+    y = np.empty(4)
+    for row in range(4):
+        y[row] = z[row] - x[MEASURED[row]]
     y[3] = _wrap(y[3])
-    PHT = _mul(P, H.T.copy())
-    S_inv = np.linalg.inv(_mul(H, PHT) + R)
-    nis = y @ S_inv @ y
+    PHT = np.empty((8, 4))
+    for i in range(8):
+        for row in range(4):
+            PHT[i, row] = P[i, MEASURED[row]]
+    S = np.empty((4, 4))
+    for i in range(4):
+        for j in range(4):
+            S[i, j] = PHT[MEASURED[i], j] + R[i, j]
+    S_inv = _inverse_spd(S)
+    nis = 0.0
+    for i in range(4):
+        for j in range(4):
+            nis += y[i] * S_inv[i, j] * y[j]
     if not nis <= gate:
         return OUTLIER, x, P
     K = _mul(PHT, S_inv)
-    x_new = x + K @ y
+    x_new = x.copy()
+    for i in range(8):
+        for j in range(4):
+            x_new[i] += K[i, j] * y[j]
     x_new[YAW] = _wrap(x_new[YAW])
     I_KH = np.eye(8) - _mul(K, H)
     return ACCEPTED, x_new, _sandwich(I_KH, P) + _sandwich(K, R)

@@ -50,6 +50,11 @@ def bearing_to_features(bearing: ArrayLike) -> Feature:
 
 def _one_bearing_to_features(x: float, y: float, z: float) -> Feature:
     """:func:`bearing_to_features` of a single vector (same checks, same formulas)."""
+    return np.array(vector_to_features(x, y, z))
+
+
+def vector_to_features(x: float, y: float, z: float) -> tuple[float, float]:
+    """(σ, γ) of one direction vector as floats: :func:`bearing_to_features`' scalar form."""
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         raise GeometryError("bearing contains NaN or inf")
     norm = math.sqrt(x * x + y * y + z * z)
@@ -58,7 +63,7 @@ def _one_bearing_to_features(x: float, y: float, z: float) -> Feature:
     horizontal = math.hypot(x, y)
     if horizontal / norm < POLE_TOLERANCE:
         raise GeometryError("bearing is on a pole of the sphere: azimuth undefined")
-    return np.array([math.atan2(horizontal, z), math.atan2(y, x)])
+    return math.atan2(horizontal, z), math.atan2(y, x)
 
 
 def features_to_bearing(features: ArrayLike) -> Bearing:

@@ -82,6 +82,11 @@ class QuadrotorPlant:
         self.params = params
         self.state = state
         self.step_s = step_s
+        self._constants = (
+            float(params.gravity_mps2),
+            float(params.yaw_damping),
+            float(params.attitude_time_constant_s),
+        )
         # Compile or load the integrator now, not inside the first step.
         _integrate((0.0,) * 10, (0.0,) * 4, (0.0,) * 4, (1.0,) * 3, 0, step_s)
 
@@ -92,35 +97,26 @@ class QuadrotorPlant:
         p, s = self.params, self.state
         n = max(1, round(duration_s / self.step_s))
         tilt = p.max_tilt_rad
-        pn, pe, pd = s.position.tolist()
-        vn, ve, vd = s.velocity.tolist()
-        wn, we, wd = np.asarray(wind_ned, dtype=np.float64).tolist()
-        pn, pe, pd, vn, ve, vd, s.yaw, s.yaw_rate, s.roll, s.pitch = _integrate(
-            (
-                pn,
-                pe,
-                pd,
-                vn,
-                ve,
-                vd,
-                float(s.yaw),
-                float(s.yaw_rate),
-                float(s.roll),
-                float(s.pitch),
-            ),
-            (
-                float(command.thrust_n) / p.mass_kg,
-                float(command.yaw_rate),
-                min(max(float(command.pitch), -tilt), tilt),
-                min(max(float(command.roll), -tilt), tilt),
-            ),
-            (wn, we, wd, float(drag_per_s)),
-            (float(p.gravity_mps2), float(p.yaw_damping), float(p.attitude_time_constant_s)),
-            n,
-            float(duration_s) / n,
+        # Plain floats only: the compiled kernel is typed for tuples of float64.
+        state = (
+            *s.position.tolist(),
+            *s.velocity.tolist(),
+            float(s.yaw),
+            float(s.yaw_rate),
+            float(s.roll),
+            float(s.pitch),
         )
-        s.position = np.array([pn, pe, pd])
-        s.velocity = np.array([vn, ve, vd])
+        command_in = (
+            float(command.thrust_n) / p.mass_kg,
+            float(command.yaw_rate),
+            min(max(float(command.pitch), -tilt), tilt),
+            min(max(float(command.roll), -tilt), tilt),
+        )
+        air = (*np.asarray(wind_ned, dtype=np.float64).tolist(), float(drag_per_s))
+        x = _integrate(state, command_in, air, self._constants, n, float(duration_s) / n)
+        s.position = np.array(x[:3])
+        s.velocity = np.array(x[3:6])
+        s.yaw, s.yaw_rate, s.roll, s.pitch = x[6:]
 
 
 @njit(cache=True)

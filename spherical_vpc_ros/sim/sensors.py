@@ -18,8 +18,9 @@ import numpy as np
 
 from spherical_vpc_ros.core.camera import CameraModel, DistortionModel, mount_rotation
 from spherical_vpc_ros.core.coverage import flat_from_boxes, limited_coverage, rig_coverage
-from spherical_vpc_ros.core.derotation import derotate, level_from_body, pixel_to_level_features
+from spherical_vpc_ros.core.derotation import pixel_to_level_features, rotate_level_from_body
 from spherical_vpc_ros.core.errors import GeometryError
+from spherical_vpc_ros.core.sphere import vector_to_features
 from spherical_vpc_ros.core.state import FeatureMeasurement
 from spherical_vpc_ros.core.types import FloatArray
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
@@ -56,11 +57,23 @@ class MocapSensor:
 
 def body_bearing(truth: PlantState, object_ned: FloatArray) -> FloatArray:
     """Line of sight to the object in body FRD (unit vector)."""
+    return np.array(_body_bearing(truth, object_ned))
+
+
+def _body_bearing(truth: PlantState, object_ned: FloatArray) -> tuple[float, float, float]:
     cy, sy = math.cos(truth.yaw), math.sin(truth.yaw)
     north, east, down = (object_ned - truth.position).tolist()
-    level = np.array([cy * north + sy * east, -sy * north + cy * east, down])
-    body = level_from_body(truth.roll, truth.pitch).T @ level  # R_world_body = Rz Ry Rx
-    return body / math.sqrt(float(body @ body))
+    # R_world_body = Rz Ry Rx: to the level frame by −ψ, then to the body by R_level_bodyᵀ.
+    x, y, z = rotate_level_from_body(
+        truth.roll,
+        truth.pitch,
+        cy * north + sy * east,
+        -sy * north + cy * east,
+        down,
+        inverse=True,
+    )
+    norm = math.sqrt(x * x + y * y + z * z)
+    return x / norm, y / norm, z / norm
 
 
 def camera_from_spec(spec: CameraSpec) -> CameraModel:
@@ -127,15 +140,17 @@ class FeatureSensor:
         if self.rng.random() < self.spec.miss_probability:
             self.misses += 1
             return None
-        bearing = body_bearing(truth, object_ned)
+        bearing = _body_bearing(truth, object_ned)
         name = ""
         try:
             if not self.rig:
-                sigma, gamma = derotate(bearing, roll_est, pitch_est)
+                sigma, gamma = vector_to_features(
+                    *rotate_level_from_body(roll_est, pitch_est, *bearing)
+                )
                 noise = self.rng.normal(0.0, self.spec.feature_noise, 2)
                 sigma, gamma = sigma + noise[0], gamma + noise[1]
             else:
-                seen = self._image(bearing)
+                seen = self._image(np.array(bearing))
                 if seen is None:
                     self.out_of_view += 1
                     return None

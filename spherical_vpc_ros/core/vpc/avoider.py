@@ -34,7 +34,7 @@ from enum import Enum
 
 import numpy as np
 
-from spherical_vpc_ros.core.angles import angle_diff, wrap_to_pi
+from spherical_vpc_ros.core.angles import wrap_scalar
 from spherical_vpc_ros.core.coverage import CoverageBox, box_for, limited_coverage
 from spherical_vpc_ros.core.sphere import reduced_feature_rates
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
@@ -63,7 +63,7 @@ def _turns_away(feature: FeatureMeasurement, reference: tuple[float, float]) -> 
     """Does s* = ``reference`` move the object ≥ MIN_VIEW_ESCAPE away from the nose (|γ|)
     or from the horizon (|σ − π/2|)?"""
     sigma_ref, gamma_ref = reference
-    azimuth = abs(float(wrap_to_pi(gamma_ref))) - abs(float(wrap_to_pi(feature.gamma)))
+    azimuth = abs(wrap_scalar(gamma_ref)) - abs(wrap_scalar(feature.gamma))
     vertical = abs(sigma_ref - math.pi / 2) - abs(feature.sigma - math.pi / 2)
     return max(azimuth, vertical) >= MIN_VIEW_ESCAPE
 
@@ -399,7 +399,7 @@ class VpcAvoider:
         """s* as reported (γ* wrapped to (−π, π], whatever arc it is flown on)."""
         assert self.reference is not None
         reference = self.reference.copy()
-        reference[4] = float(wrap_to_pi(reference[4]))
+        reference[4] = wrap_scalar(reference[4])
         return reference
 
     def _bound_to_view(self, x0: np.ndarray) -> None:
@@ -420,8 +420,8 @@ class VpcAvoider:
             self.solver.set_feature_bounds(sigma_bounds, None)
             return
         centre = 0.5 * (view.gamma_min + view.gamma_max)
-        x0[4] = centre + float(wrap_to_pi(gamma - centre))
-        self.reference[4] = centre + float(wrap_to_pi(self.reference[4] - centre))
+        x0[4] = centre + wrap_scalar(gamma - centre)
+        self.reference[4] = centre + wrap_scalar(self.reference[4] - centre)
         gamma_bounds = (min(view.gamma_min, x0[4] - slack), max(view.gamma_max, x0[4] + slack))
         self.solver.set_feature_bounds(sigma_bounds, gamma_bounds)
 
@@ -433,8 +433,8 @@ class VpcAvoider:
         the feature, and the view bounds with it (:meth:`_bound_to_view`, next), so a passing
         object leaves the view on its own: a decision, not a loss."""
         assert self.reference is not None and self._view is not None
-        sigma_ref, gamma_ref = float(self.reference[3]), float(wrap_to_pi(self.reference[4]))
-        gamma = float(wrap_to_pi(gamma))
+        sigma_ref, gamma_ref = float(self.reference[3]), wrap_scalar(self.reference[4])
+        gamma = wrap_scalar(gamma)
         # (γ: only for a view limited in azimuth; a rig that sees every azimuth keeps the
         # object wherever s* puts it, and an object aft of s* is overtaking, not passing.)
         if self._limited_view() and gamma * gamma_ref > 0 and abs(gamma) > abs(gamma_ref):
@@ -499,7 +499,7 @@ class VpcAvoider:
         self._predicted = np.array(
             [
                 float(np.clip(sigma + dt * sigma_dot, b.sigma_min, b.sigma_max)),
-                float(wrap_to_pi(gamma + dt * gamma_dot)),
+                wrap_scalar(gamma + dt * gamma_dot),
             ]
         )
 
@@ -509,7 +509,7 @@ class VpcAvoider:
         """Hold ``target`` (default: the captured flight condition) with P loops."""
         target = target or self.hold or self._capture(state)
         a, b, m = self.settings.avoidance, self.settings.bounds, self.settings.model
-        yaw_rate = a.heading_gain * float(angle_diff(target.yaw, state.yaw))
+        yaw_rate = a.heading_gain * wrap_scalar(target.yaw - state.yaw)
         v_down_ref = np.clip(
             a.altitude_gain * (target.down - state.position_ned[2]), b.v_z_min, b.v_z_max
         )

@@ -26,7 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from spherical_vpc_ros.core.angles import wrap_to_pi
+from spherical_vpc_ros.core.angles import wrap_scalar
 from spherical_vpc_ros.core.state import FeatureMeasurement
 from spherical_vpc_ros.core.vpc.settings import AvoidanceSettings
 
@@ -62,7 +62,7 @@ def window_means(
 ) -> tuple[float, float]:
     """(σ, γ) averaged over the window (γ on the circle); the feature's if it is empty."""
     if not window:
-        return feature.sigma, float(wrap_to_pi(feature.gamma))
+        return feature.sigma, wrap_scalar(feature.gamma)
     sigma = float(np.mean([w[2] for w in window]))
     gamma = float(np.angle(np.mean(np.exp(1j * np.array([w[3] for w in window])))))
     return sigma, gamma
@@ -106,7 +106,7 @@ def gamma_ref_magnitude(settings: AvoidanceSettings, feature: FeatureMeasurement
     Reaching a γ* forward of the object's bearing would turn the aircraft towards it; for
     an object approaching from behind (overtaking) that flies into its path.
     """
-    wanted = abs(float(wrap_to_pi(feature.gamma))) + settings.turn_away_margin
+    wanted = abs(wrap_scalar(feature.gamma)) + settings.turn_away_margin
     return min(max(abs(settings.gamma_ref), wanted), settings.max_gamma_ref)
 
 
@@ -116,7 +116,7 @@ def sigma_ref_offset(settings: AvoidanceSettings, feature: FeatureMeasurement) -
     climb or descend towards it."""
     wanted = abs(math.pi / 2 - feature.sigma) - settings.sigma_toward_allowance
     least = abs(math.pi / 2 - settings.sigma_ref)
-    if abs(float(wrap_to_pi(feature.gamma))) > math.pi / 2:
+    if abs(wrap_scalar(feature.gamma)) > math.pi / 2:
         # Aft of the beam (overtaking): the object cannot be out-turned; the vertical escape
         # (v_z up to twice the forward speed) gets a larger share.
         least = max(least, settings.aft_sigma_ref_offset)
@@ -132,7 +132,7 @@ def aft_drift(window: Sequence[WindowSample]) -> float | None:
     """
     if len(window) < 4:
         return None
-    magnitude = np.abs(np.array([float(wrap_to_pi(w[3])) for w in window]))
+    magnitude = np.abs(np.array([wrap_scalar(w[3]) for w in window]))
     if not np.all(magnitude > math.pi / 2):
         return None
     slope, significant = significant_slope([w[0] for w in window], magnitude)
