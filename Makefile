@@ -27,7 +27,7 @@ $(STAMP): $(REQS)
 	$(PY) -m pip install --quiet -r requirements.txt -r requirements-ros.txt -r requirements-dev.txt
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	$(PY) -m spherical_vpc_ros.core.vpc.build
-	$(PY) -c "import spherical_vpc_ros.sim.plant as p, spherical_vpc_ros.core.ekf_kernels as k; k.load_compiled(); p.QuadrotorPlant(p.PlantParameters(), p.PlantState())"
+	$(PY) -c "import spherical_vpc_ros.sim.plant as p, spherical_vpc_ros.core.ekf_kernels as k; k.load_compiled(); import spherical_vpc_ros.core.detection.kernels as d; d.load_compiled(); p.QuadrotorPlant(p.PlantParameters(), p.PlantState())"
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -2,12 +2,14 @@
 
 Run: ``.venv/bin/python benchmarks/detection.py [--quick] [--out runs/detection]``.
 Writes ``soc.png`` (detection probability vs false alarms per frame) and prints the tables;
-the last line is ``fps_640x480=<f> fps_1280x720=<f> fps_1920x1080=<f>`` (one core, mono8).
+the last line is ``fps_640x480=<f> fps_1280x720=<f> fps_1920x1080=<f>`` (one core, mono8,
+default settings: a tracked target, windowed between whole-frame searches).
 """
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
@@ -62,7 +64,8 @@ def main() -> None:
         f"target-free: {fa:.4f} false alarms per frame over {n_frames} frames ({label}"
         f"{bound:.4f}/frame = {bound * FPS * 3600:.0f} per hour at {FPS:.0f} fps)"
     )
-    thresholds = [3.0, 4.0, 4.5, 5.5, 7.0, 9.0]
+    # The threshold must exceed snr_clip − β (4.0 by default): one frame of clutter never confirms.
+    thresholds = [4.1, 4.5, 5.5, 7.0, 9.0, 12.0]
     args.out.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(6, 4))
     for contrast in (-8.0, -10.0, -15.0):
@@ -95,18 +98,28 @@ def main() -> None:
     fig.tight_layout()
     fig.savefig(args.out / "soc.png", dpi=90)
     print(f"SOC curve: {args.out / 'soc.png'}")
+    # Default settings: while the target is tracked, three frames in four are processed in
+    # a window around it (search_every_frames = 4). "whole" searches every frame entirely
+    # (what the detector costs while nothing is tracked, e.g. before acquisition).
+    whole = replace(settings, search_every_frames=1)
     fps = {
         f"{w}x{h}": throughput_fps(settings, w, h)
         for w, h in ((640, 480), (1280, 720), (1920, 1080))
     }
     for name, value in fps.items():
         print(f"throughput {name}: {value:.0f} fps on one core ({1e3 / value:.2f} ms/frame)")
-    for w, h in ((640, 480), (1280, 720)):
-        median, p95 = paced_frame_ms(settings, w, h)
+    for w, h in ((640, 480), (1280, 720), (1920, 1080)):
+        value = throughput_fps(whole, w, h)
         print(
-            f"paced at 30 fps {w}x{h}: median {median:.2f} ms, p95 {p95:.2f} ms per frame "
-            "(cold caches after each idle gap; this is what the ROS graph sees)"
+            f"throughput {w}x{h}, whole frame every frame: {value:.0f} fps ({1e3 / value:.2f} ms)"
         )
+    for label, chosen in (("", settings), (", whole frame every frame", whole)):
+        for w, h in ((640, 480), (1280, 720)):
+            median, p95 = paced_frame_ms(chosen, w, h)
+            print(
+                f"paced at 30 fps {w}x{h}{label}: median {median:.2f} ms, p95 {p95:.2f} ms "
+                "per frame (cold caches after each idle gap; this is what the ROS graph sees)"
+            )
     print(" ".join(f"fps_{name}={value:.1f}" for name, value in fps.items()))
 
 

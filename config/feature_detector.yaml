@@ -44,3 +44,9 @@ feature_detector:
       max_missed_frames: 5
       # mono16 → 8 bit right shift [bits] (range 0 … 8)
       mono16_shift: 8
+      # while a track is held, search the whole frame this often; other frames only a window around the track (1 = whole frame every frame) [frames] (range 1 … 1000)
+      search_every_frames: 4
+      # half size of the tracking window (≥ gate_px + 2 · structuring_length) [px] (range 8 … 4096)
+      track_window_px: 48
+      # fused numba SNR + HMM kernel (false: the OpenCV reference)
+      compiled: true

@@ -73,6 +73,20 @@ DOCS: dict[str, Doc] = {
     "gate_px": ("px", "track association gate", 0.5, 1000.0),
     "max_missed_frames": ("frames", "a track coasts this many frames, then drops", 0, 1000),
     "mono16_shift": ("bits", "mono16 → 8 bit right shift", 0, 8),
+    "search_every_frames": (
+        "frames",
+        "while a track is held, search the whole frame this often; other frames only a "
+        "window around the track (1 = whole frame every frame)",
+        1,
+        1000,
+    ),
+    "track_window_px": (
+        "px",
+        "half size of the tracking window (≥ gate_px + 2 · structuring_length)",
+        8,
+        4096,
+    ),
+    "compiled": ("", "fused numba SNR + HMM kernel (false: the OpenCV reference)", None, None),
 }
 NODE_SPECS = [
     ParamSpec(
@@ -220,6 +234,8 @@ class FeatureDetectorNode(Node):
             "published": self._published,
             "size_changes": c.size_changes,
             "tracks_started": c.tracks_started,
+            "tracks_dropped": c.tracks_dropped,
+            "window_frames": c.window_frames,
             "last_processing_ms": f"{self._last_ms:.2f}",
             "track_id": self._last_track[0],
             "track_age": self._last_track[1],

@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from spherical_vpc_ros.core.detection.image import ImageInputError, to_gray_u8
+from spherical_vpc_ros.core.detection.kernels import load_compiled, snr_at
 from spherical_vpc_ros.core.detection.spatial import (
     LocalStatistics,
     Polarity,
@@ -58,6 +59,13 @@ class DetectorSettings:
     gate_px: float = 12.0  # association gate of the track
     max_missed_frames: int = 5  # a confirmed track coasts this many frames, then drops
     mono16_shift: int = 8
+    # Cost that follows what there is to look at: while one track is held and measured,
+    # the whole frame is searched every ``search_every_frames`` frames and the others are
+    # processed in a window of ± ``track_window_px`` around the predicted track (the HMM
+    # keeps full rate there). 1 = the whole frame every frame.
+    search_every_frames: int = 4
+    track_window_px: int = 48
+    compiled: bool = True  # fused numba SNR + HMM kernel (False: the OpenCV reference)
 
     def __post_init__(self) -> None:
         checks = [
@@ -83,6 +91,12 @@ class DetectorSettings:
             (self.gate_px > 0, "gate_px", "> 0"),
             (self.max_missed_frames >= 0, "max_missed_frames", "≥ 0"),
             (0 <= self.mono16_shift <= 8, "mono16_shift", "0…8"),
+            (self.search_every_frames >= 1, "search_every_frames", "≥ 1"),
+            (
+                self.track_window_px >= self.gate_px + 2 * self.structuring_length,
+                "track_window_px",
+                "≥ gate_px + 2 · structuring_length (the gate and the CMO fit inside)",
+            ),
         ]
         for ok, name, allowed in checks:
             if not ok:
@@ -142,6 +156,7 @@ class DetectorCounters:
     size_changes: int = 0
     tracks_started: int = 0
     tracks_dropped: int = 0
+    window_frames: int = 0  # frames processed in the tracking window only
     reasons: dict[str, int] = field(default_factory=dict)
 
 
@@ -171,10 +186,20 @@ class PointDetector:
         self._statistics: LocalStatistics | None = None
         self._mask_cache: tuple[np.ndarray, np.ndarray] | None = None
         self._workspace: Workspace | None = None
+        self._crop_workspaces: dict[tuple[int, int], Workspace] = {}
+        load_compiled()  # snr_at is used on both paths
         self._track: _Track | None = None
         self._next_id = 1
         self.counters = DetectorCounters()
         self.last_score_map: np.ndarray | None = None
+        #: The pooled window (row0, row1, col0, col1) of the last frame, None if whole.
+        self.last_window: tuple[int, int, int, int] | None = None
+
+    @property
+    def pooled_response(self) -> np.ndarray | None:
+        """The pooled CMO response of the last frame (after the mask); after a window frame
+        only its ``last_window`` is of that frame."""
+        return None if self._workspace is None else self._workspace.pooled
 
     def reset(self) -> None:
         """Forget the temporal evidence and the track."""
@@ -211,32 +236,129 @@ class PointDetector:
         self._shape = gray.shape
         if self._workspace is None or self._workspace.shape != gray.shape:
             self._workspace = Workspace(gray.shape)
+        window = self.last_window = self._tracking_window(gray.shape)
+        if window is None:
+            response, pooled_window = self._spatial_full(gray, mask)
+        else:
+            response, pooled_window = self._spatial_window(gray, mask, window)
+        score = self._temporal(pooled_window)
+        peaks = self._peaks(score, pooled_window)
+        # A peak counts as a measurement only with evidence in this very frame (single-frame
+        # SNR above β); otherwise it is the HMM's memory of a target that has gone (a
+        # dropout): the track coasts on its velocity instead of following a decaying peak.
+        measured = [
+            m
+            for m in (self._refine(response, score, x, y) for x, y in peaks)
+            if m[3] >= s.evidence_bias
+        ]
+        detections = self._update_track(measured, time_s)
+        return FrameResult(time_s, detections, time.perf_counter() - start)
+
+    def _tracking_window(self, shape: tuple[int, int]) -> tuple[int, int, int, int] | None:
+        """The pooled window (row0, row1, col0, col1) to process this frame, or None for
+        the whole frame: no track measured last frame, a search frame, or no statistics."""
+        s, track = self.settings, self._track
+        if (
+            s.search_every_frames == 1
+            or s.max_candidates > 1  # candidates elsewhere are wanted every frame
+            or track is None
+            or track.missed > 0
+            or track.age < 1
+            or self._statistics is None
+            or self.counters.frames % s.search_every_frames == 0
+        ):
+            return None
+        pooled_h, pooled_w = shape[0] // 2, shape[1] // 2
+        # Pooled pixel x covers full pixels 2x − 1 … 2x, so full u is pooled ⌊(u + 1)/2⌋.
+        cx = math.floor((track.u + track.du + 1.0) / 2.0)
+        cy = math.floor((track.v + track.dv + 1.0) / 2.0)
+        half = (s.track_window_px + 1) // 2
+        row0, row1 = max(0, cy - half), min(pooled_h, cy + half + 1)
+        col0, col1 = max(0, cx - half), min(pooled_w, cx + half + 1)
+        if row1 - row0 < 2 or col1 - col0 < 2:  # predicted off the image: search it all
+            return None
+        return row0, row1, col0, col1
+
+    def _spatial_full(
+        self, gray: np.ndarray, mask: np.ndarray | None
+    ) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+        """Stage 1 over the whole frame: CMO response (full res) and the pooled map."""
+        s, ws = self.settings, self._workspace
+        assert ws is not None
         if s.presmooth:  # [1 2 1]/4 binomial ≈ Gaussian σ 0.85 px, matched to the PSF
-            gray = cv2.GaussianBlur(gray, (3, 3), 0, dst=self._workspace.smoothed)
-        response = cmo(gray, self._kernels, s.polarity, self._workspace)
+            gray = cv2.GaussianBlur(gray, (3, 3), 0, dst=ws.smoothed)
+        response = cmo(gray, self._kernels, s.polarity, ws)
         pooled = max_pool2(response)
         if mask is not None:  # at pooled resolution: a cell counts only if all of it is sky
             cv2.bitwise_and(pooled, self._pooled_mask(mask), dst=pooled)
+        ws.pooled = pooled
         if (
             self._statistics is None
             or self._statistics.shape != pooled.shape
             or self.counters.frames % s.statistics_every_frames == 0
         ):
             self._statistics = LocalStatistics(pooled, s.noise_window, s.noise_floor)
-        z = self._statistics.snr(pooled, s.snr_clip)
-        score = self._bank.update(z)
+        return response, (0, pooled.shape[0], 0, pooled.shape[1])
+
+    def _spatial_window(
+        self, gray: np.ndarray, mask: np.ndarray | None, window: tuple[int, int, int, int]
+    ) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+        """Stage 1 in the tracking window only: the CMO of a crop with a margin wide enough
+        that the response inside equals the whole frame's, written into the full-size
+        response and pooled maps (elsewhere they keep the last full frame's values)."""
+        s, ws = self.settings, self._workspace
+        assert ws is not None and ws.pooled is not None
+        row0, row1, col0, col1 = window
+        height, width = gray.shape
+        # Full-res response rows needed: pooled rows row0 … row1 − 1 cover 2·row0 − 1 …
+        # 2·row1 − 2; one more pooled row on each side is computed and dropped so that
+        # the 2×2 pooling of the crop sees the same pixels as the whole frame's.
+        r0, r1 = max(0, 2 * row0 - 2), min(height, 2 * row1)
+        c0, c1 = max(0, 2 * col0 - 2), min(width, 2 * col1)
+        # Reach of the blur (1 px) and of close = dilate + erode (2 · L//2 px), and one spare.
+        margin = 2 * (s.structuring_length // 2) + 2
+        g0, g1 = max(0, r0 - margin), min(height, r1 + margin)
+        h0, h1 = max(0, c0 - margin), min(width, c1 + margin)
+        crop = gray[g0:g1, h0:h1]
+        crop_ws = self._crop_workspace(crop.shape)
+        if s.presmooth:
+            crop = cv2.GaussianBlur(crop, (3, 3), 0, dst=crop_ws.smoothed)
+        crop_response = cmo(crop, self._kernels, s.polarity, crop_ws)
+        # Keep the crop's response away from its own borders (where it differs).
+        v0, v1 = (g0 + margin if g0 > 0 else 0), (g1 - margin if g1 < height else height)
+        u0, u1 = (h0 + margin if h0 > 0 else 0), (h1 - margin if h1 < width else width)
+        response = ws.horizontal
+        response[v0:v1, u0:u1] = crop_response[v0 - g0 : v1 - g0, u0 - h0 : u1 - h0]
+        sub = max_pool2(response[r0:r1, c0:c1])
+        skip_row, skip_col = row0 - r0 // 2, col0 - c0 // 2
+        pooled_sub = sub[skip_row : skip_row + row1 - row0, skip_col : skip_col + col1 - col0]
+        if mask is not None:
+            pooled_sub = cv2.bitwise_and(pooled_sub, self._pooled_mask(mask)[row0:row1, col0:col1])
+        ws.pooled[row0:row1, col0:col1] = pooled_sub
+        self.counters.window_frames += 1
+        return response, window
+
+    def _crop_workspace(self, shape: tuple[int, int]) -> Workspace:
+        cached = self._crop_workspaces.get(shape)
+        if cached is None:
+            cached = self._crop_workspaces[shape] = Workspace(shape)
+        return cached
+
+    def _temporal(self, window: tuple[int, int, int, int]) -> np.ndarray:
+        """Stage 2: SNR and the HMM bank (in ``window`` only when it is not the whole map)."""
+        s, ws, stats = self.settings, self._workspace, self._statistics
+        assert ws is not None and ws.pooled is not None and stats is not None
+        whole = window == (0, ws.pooled.shape[0], 0, ws.pooled.shape[1])
+        if s.compiled:
+            score = self._bank.update_compiled(
+                ws.pooled, stats.mean, stats.inverse_std, s.snr_clip, None if whole else window
+            )
+        else:
+            if not whole:
+                raise AssertionError("the reference path processes whole frames only")
+            score = self._bank.update(stats.snr(ws.pooled, s.snr_clip))
         self.last_score_map = score
-        peaks = self._peaks(score)
-        # A peak counts as a measurement only with evidence in this very frame (single-frame
-        # SNR above β); otherwise it is the HMM's memory of a target that has gone (a
-        # dropout): the track coasts on its velocity instead of following a decaying peak.
-        measured = [
-            m
-            for m in (self._refine(response, z, score, x, y) for x, y in peaks)
-            if m[3] >= s.evidence_bias
-        ]
-        detections = self._update_track(measured, time_s)
-        return FrameResult(time_s, detections, time.perf_counter() - start)
+        return score
 
     # ------------------------------------------------------------------ internals
     def _pooled_mask(self, mask: np.ndarray) -> np.ndarray:
@@ -251,13 +373,16 @@ class PointDetector:
             self._mask_cache = cached = (mask, pooled)
         return cached[1]
 
-    def _peaks(self, score: np.ndarray) -> list[tuple[int, int]]:
+    def _peaks(
+        self, score: np.ndarray, window: tuple[int, int, int, int]
+    ) -> list[tuple[int, int]]:
         s = self.settings
-        _, best, _, location = cv2.minMaxLoc(score)
+        row0, row1, col0, col1 = window
+        _, best, _, location = cv2.minMaxLoc(score[row0:row1, col0:col1])
         if best < s.detection_threshold:
             return []
         if s.max_candidates == 1:
-            return [(int(location[0]), int(location[1]))]
+            return [(int(location[0]) + col0, int(location[1]) + row0)]
         radius = max(1, s.min_separation_px // 4)
         local_max = cv2.dilate(score, np.ones((2 * radius + 1, 2 * radius + 1), np.uint8))
         ys, xs = np.nonzero((score >= local_max) & (score >= s.detection_threshold))
@@ -265,18 +390,16 @@ class PointDetector:
         return [(int(xs[i]), int(ys[i])) for i in order]
 
     def _refine(
-        self,
-        response: np.ndarray,
-        z: np.ndarray,
-        score: np.ndarray,
-        x: int,
-        y: int,
+        self, response: np.ndarray, score: np.ndarray, x: int, y: int
     ) -> tuple[float, float, float, float]:
-        """Full-resolution sub-pixel centroid around a pooled peak."""
+        """Full-resolution sub-pixel centroid around a pooled peak, its score and SNR."""
+        s, ws, stats = self.settings, self._workspace, self._statistics
+        assert ws is not None and ws.pooled is not None and stats is not None
         # Pooled pixel (x, y) is the 2×2 dilation (anchor 1, 1) sampled at (2x, 2y): it covers
         # full pixels 2x − 1 … 2x.
-        u, v = subpixel_centroid(response, 2 * x, 2 * y, self.settings.structuring_length // 2 + 1)
-        return u, v, float(score[y, x]), float(z[y, x])
+        u, v = subpixel_centroid(response, 2 * x, 2 * y, s.structuring_length // 2 + 1)
+        snr = snr_at(ws.pooled, stats.mean, stats.inverse_std, s.snr_clip, y, x)
+        return u, v, float(score[y, x]), float(snr)
 
     def _update_track(
         self,

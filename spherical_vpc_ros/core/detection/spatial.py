@@ -31,6 +31,7 @@ class Workspace:
         self.smoothed, self.first, self.second, self.horizontal, self.vertical = (
             np.empty(shape, np.uint8) for _ in range(5)
         )
+        self.pooled: np.ndarray | None = None  # the detector's pooled map (half size)
 
 
 def cmo(

@@ -21,6 +21,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from spherical_vpc_ros.core.detection import kernels
+
 _NEIGHBOURHOOD = np.ones((3, 3), np.uint8)
 
 
@@ -44,7 +46,13 @@ def _shifted_views(
 
 
 class HmmFilterBank:
-    """Evidence maps T_b for each velocity branch (double-buffered, no per-frame allocation)."""
+    """Evidence maps T_b for each velocity branch (double-buffered, no per-frame allocation).
+
+    Two update paths give the same maps (to float32 rounding): :meth:`update`, the
+    OpenCV/NumPy reference, from an SNR map; :meth:`update_compiled`, the fused numba kernel
+    of :mod:`.kernels`, from the pooled response and its local statistics, optionally over a
+    window only (the rest of the maps keeps its last values).
+    """
 
     def __init__(
         self, velocities: tuple[tuple[int, int], ...], forgetting: float, bias: float
@@ -52,29 +60,36 @@ class HmmFilterBank:
         self.velocities = velocities
         self.forgetting = forgetting
         self.bias = bias
-        self._maps: list[list[np.ndarray]] = []
+        self._velocity_array = np.array(velocities, dtype=np.int64).reshape(-1, 2)
+        self._previous: np.ndarray | None = None  # (B, h, w) float32: T_b,k−1
+        self._current: np.ndarray | None = None  # (B, h, w) float32: T_b,k being written
         self._views: list = []
         self._evidence: np.ndarray | None = None
         self.score: np.ndarray | None = None
 
     def reset(self) -> None:
         """Forget all evidence (e.g. after an image size change)."""
-        self._maps = []
+        self._previous = self._current = None
         self.score = None
+
+    def _allocate(self, shape: tuple[int, int]) -> None:
+        if self._previous is not None and self._previous.shape[1:] == shape:
+            return
+        maps_shape = (len(self.velocities), *shape)
+        self._previous = np.zeros(maps_shape, np.float32)
+        self._current = np.zeros(maps_shape, np.float32)
+        self._views = [_shifted_views(shape, dx, dy) for dx, dy in self.velocities]
+        self._evidence = np.zeros(shape, np.float32)
+        self.score = np.zeros(shape, np.float32)
 
     def update(self, z: np.ndarray) -> np.ndarray:
         """Fuse one SNR map; return the score map S_k (valid until the next call)."""
-        if not self._maps or self._maps[0][0].shape != z.shape:
-            self._maps = [[np.zeros_like(z), np.zeros_like(z)] for _ in self.velocities]
-            self._views = [_shifted_views(z.shape, dx, dy) for dx, dy in self.velocities]
-            self._evidence = np.zeros_like(z)
-            self.score = np.zeros_like(z)
+        self._allocate(z.shape)
+        assert self._previous is not None and self._current is not None
         assert self._evidence is not None and self.score is not None
         np.subtract(z, np.float32(self.bias), out=self._evidence)
-        for i, (buffers, (src, dst, border)) in enumerate(
-            zip(self._maps, self._views, strict=True)
-        ):
-            previous, current = buffers
+        for i, (src, dst, border) in enumerate(self._views):
+            previous, current = self._previous[i], self._current[i]
             # Shift by the branch velocity and take the 3×3 neighbourhood max in one pass.
             cv2.dilate(previous[src], _NEIGHBOURHOOD, dst=current[dst])
             for index in border:
@@ -85,5 +100,42 @@ class HmmFilterBank:
                 self.score[:] = current
             else:
                 cv2.max(self.score, current, dst=self.score)
-            buffers.reverse()
+        self._previous, self._current = self._current, self._previous
+        return self.score
+
+    def update_compiled(
+        self,
+        pooled: np.ndarray,
+        mean: np.ndarray,
+        inverse_std: np.ndarray,
+        clip: float,
+        window: tuple[int, int, int, int] | None = None,
+    ) -> np.ndarray:
+        """:meth:`update` of the SNR min((pooled − mean)·inverse_std, clip), in one compiled
+        sweep; only inside ``window`` = (row0, row1, col0, col1) if given (half-open; the
+        score outside it is then stale). Returns the score map."""
+        self._allocate(pooled.shape)
+        assert self._previous is not None and self._current is not None
+        assert self._evidence is not None and self.score is not None
+        h, w = pooled.shape
+        row0, row1, col0, col1 = window if window is not None else (0, h, 0, w)
+        kernels.hmm_update(
+            pooled,
+            mean,
+            inverse_std,
+            clip,
+            self.bias,
+            self.forgetting,
+            self._velocity_array,
+            self._previous,
+            self._current,
+            self.score,
+            self._evidence[0],
+            (row0, row1),
+            (col0, col1),
+        )
+        if window is None:
+            self._previous, self._current = self._current, self._previous
+        else:  # outside the window T_b,k−1 stays the last full frame's
+            self._previous[:, row0:row1, col0:col1] = self._current[:, row0:row1, col0:col1]
         return self.score

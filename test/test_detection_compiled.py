@@ -1,0 +1,178 @@
+"""The detector's compiled temporal stage against the OpenCV/NumPy reference, and the
+track-gated (windowed) processing against whole-frame processing."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from spherical_vpc_ros.core.detection import DetectorSettings, PointDetector
+from spherical_vpc_ros.core.detection.spatial import LocalStatistics
+from spherical_vpc_ros.core.detection.temporal import HmmFilterBank
+from spherical_vpc_ros.sim.sky import SkyRenderer, SkySettings, Target
+
+VELOCITY_SETS = [
+    ((0, 0), (2, 0), (-2, 0)),  # the default branches
+    ((0, 0), (0, 2), (0, -2), (3, -1)),  # vertical and oblique motion, odd shifts
+    ((1, 1),),
+]
+
+
+def _response_sequence(shape: tuple[int, int], frames: int, seed: int) -> list[np.ndarray]:
+    """Pooled-response-like uint8 maps: noise with a few moving blobs and a bright edge."""
+    rng = np.random.default_rng(seed)
+    h, w = shape
+    out = []
+    for k in range(frames):
+        image = rng.gamma(2.0, 2.0, shape).astype(np.float32)
+        for i in range(3):
+            y, x = (7 + 5 * i + k) % h, (3 + 11 * i + 2 * k) % w
+            image[y, x] += 30.0
+        image[:, -1] += 20.0  # clutter on the border column
+        out.append(np.clip(image, 0, 255).astype(np.uint8))
+    return out
+
+
+@pytest.mark.parametrize("velocities", VELOCITY_SETS)
+@pytest.mark.parametrize("shape", [(36, 64), (17, 23), (5, 6)])
+def test_compiled_bank_equals_the_reference(velocities, shape):
+    """Oracle: the per-branch OpenCV dilate / scaleAdd / threshold / max on the SNR map."""
+    reference = HmmFilterBank(velocities, 0.85, 2.0)
+    compiled = HmmFilterBank(velocities, 0.85, 2.0)
+    frames = _response_sequence(shape, 25, seed=len(velocities) + shape[0])
+    statistics = LocalStatistics(frames[0], 8, 1.0)
+    peak = 0.0
+    for pooled in frames:
+        expected = reference.update(statistics.snr(pooled, 6.0)).copy()
+        got = compiled.update_compiled(pooled, statistics.mean, statistics.inverse_std, 6.0)
+        np.testing.assert_allclose(got, expected, rtol=1e-6, atol=1e-5)
+        peak = max(peak, float(expected.max()))
+    assert peak > 1.0  # the blobs built evidence: the comparison is not of zeros
+
+
+@pytest.mark.parametrize("velocities", VELOCITY_SETS)
+def test_a_window_update_equals_the_whole_frame_inside_the_window(velocities):
+    """After identical histories, one windowed step gives the whole-frame step's score
+    inside the window and leaves the maps outside it as they were."""
+    shape, window = (40, 60), (5, 21, 30, 58)
+    whole = HmmFilterBank(velocities, 0.85, 2.0)
+    windowed = HmmFilterBank(velocities, 0.85, 2.0)
+    frames = _response_sequence(shape, 12, seed=3)
+    statistics = LocalStatistics(frames[0], 8, 1.0)
+    args = (statistics.mean, statistics.inverse_std, 6.0)
+    for pooled in frames[:-1]:
+        whole.update_compiled(pooled, *args)
+        before = windowed.update_compiled(pooled, *args).copy()
+    expected = whole.update_compiled(frames[-1], *args)
+    got = windowed.update_compiled(frames[-1], *args, window=window)
+    r0, r1, c0, c1 = window
+    np.testing.assert_array_equal(got[r0:r1, c0:c1], expected[r0:r1, c0:c1])
+    outside = np.ones(shape, bool)
+    outside[r0:r1, c0:c1] = False
+    np.testing.assert_array_equal(got[outside], before[outside])
+
+
+def _track_run(settings: DetectorSettings, seed: int, frames: int = 60, visible=None):
+    """Detections of a moving target on rendered sky (a fixed seed: both runs see the same
+    images)."""
+    renderer = SkyRenderer(SkySettings(), seed=seed)
+    detector = PointDetector(settings)
+    rng = np.random.default_rng(seed)
+    u, v = rng.uniform(150, 450), rng.uniform(100, 300)
+    du, dv = rng.uniform(-1.5, 1.5, 2)
+    out = []
+    for k in range(frames):
+        target = Target(u + du * k, v + dv * k, 2.5, -15.0)
+        shown = visible is None or visible(k)
+        image = renderer.render(k, [target] if shown else [])
+        result = detector.process(image, "mono8", k / 30.0, mask=renderer.sky_mask)
+        out.append((target, result.detections[0] if result.detections else None))
+    return out, detector
+
+
+def test_compiled_detector_equals_the_reference_detector():
+    base = DetectorSettings(search_every_frames=1)
+    for seed in range(3):
+        reference, _ = _track_run(replace(base, compiled=False), seed)
+        compiled, _ = _track_run(base, seed)
+        for (_, a), (_, b) in zip(reference, compiled, strict=True):
+            assert (a is None) == (b is None)
+            if a is not None and b is not None:
+                assert (a.track_id, a.track_age, a.coasting) == (
+                    b.track_id,
+                    b.track_age,
+                    b.coasting,
+                )
+                assert a.u == pytest.approx(b.u, abs=1e-6) and a.v == pytest.approx(b.v, abs=1e-6)
+                assert a.score == pytest.approx(b.score, rel=1e-5)
+
+
+def test_gated_tracking_reports_what_whole_frame_processing_reports():
+    """Windowed frames between whole-frame searches follow the target as whole frames do:
+    the same frames with a track, positions within a hundredth of a pixel."""
+    whole_settings = DetectorSettings(search_every_frames=1)
+    gated_settings = DetectorSettings(search_every_frames=4)
+    windowed = 0
+    for seed in range(4):
+        whole, _ = _track_run(whole_settings, seed)
+        gated, detector = _track_run(gated_settings, seed)
+        windowed += detector.counters.window_frames
+        for (_, a), (_, b) in zip(whole, gated, strict=True):
+            assert (a is None) == (b is None)
+            if a is not None and b is not None:
+                assert math.hypot(a.u - b.u, a.v - b.v) < 0.01
+                assert a.track_id == b.track_id and a.coasting == b.coasting
+    assert windowed > 4 * 30  # most frames after confirmation were windowed
+
+
+def test_the_first_window_frame_scores_as_the_whole_frame_does_inside_the_window():
+    """One window frame after identical whole frames: CMO, pooling, mask and HMM inside the
+    window equal the whole frame's to the bit (the crop's margin hides its own borders)."""
+    renderer = SkyRenderer(SkySettings(), seed=1)
+    whole = PointDetector(DetectorSettings(search_every_frames=1))
+    gated = PointDetector(DetectorSettings(search_every_frames=4))
+    for k in range(40):
+        target = Target(300 + 0.7 * k, 200 - 0.4 * k, 2.5, -15.0)
+        image = renderer.render(k, [target])
+        whole.process(image, "mono8", k / 30.0, mask=renderer.sky_mask)
+        gated.process(image, "mono8", k / 30.0, mask=renderer.sky_mask)
+        if gated.last_window is not None:
+            break
+    assert gated.last_window is not None, "no window frame"
+    assert whole.last_score_map is not None and gated.last_score_map is not None
+    r0, r1, c0, c1 = gated.last_window
+    assert (r1 - r0, c1 - c0) == (49, 49)  # ± 24 pooled px = ± 48 full px
+    assert whole.pooled_response is not None and gated.pooled_response is not None
+    np.testing.assert_array_equal(
+        gated.pooled_response[r0:r1, c0:c1], whole.pooled_response[r0:r1, c0:c1]
+    )
+    np.testing.assert_array_equal(
+        gated.last_score_map[r0:r1, c0:c1], whole.last_score_map[r0:r1, c0:c1]
+    )
+
+
+def test_a_lost_target_sends_the_detector_back_to_whole_frames():
+    """While the track coasts (target gone) every frame is searched whole, and once it is
+    dropped no window is used until a new track is measured."""
+    settings = DetectorSettings(search_every_frames=4, max_missed_frames=3)
+    run, detector = _track_run(settings, seed=2, frames=50, visible=lambda k: k < 30)
+    windowed_while_visible = detector.counters.window_frames
+    assert windowed_while_visible > 10
+    assert detector.counters.tracks_dropped == 1
+    assert all(d is None for _, d in run[34:])
+    # No window after the target left: run it again with a longer blank tail.
+    run, detector = _track_run(settings, seed=2, frames=80, visible=lambda k: k < 30)
+    assert detector.counters.window_frames == windowed_while_visible
+
+
+def test_no_window_without_a_track():
+    """Target-free sky: every frame is processed whole (the false-alarm figures are those
+    of the whole-frame detector)."""
+    renderer = SkyRenderer(SkySettings(), seed=5)
+    detector = PointDetector(DetectorSettings(search_every_frames=4))
+    for k in range(20):
+        detector.process(renderer.render(k, []), "mono8", k / 30.0, mask=renderer.sky_mask)
+    assert detector.counters.window_frames == 0 and detector.counters.tracks_started == 0
