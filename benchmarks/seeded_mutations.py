@@ -37,7 +37,52 @@ class Mutation:
 COVERAGE_TESTS = ("test/test_avoider.py", "test/test_camera_rigs_closed_loop.py")
 MANAGED_TESTS = ("test/test_managed_nodes.py",)
 AUTOPILOT_TESTS = ("test/test_autopilot_outputs.py", "test/test_managed_nodes.py")
+DETECTION_TESTS = ("test/test_detection_compiled.py", "test/test_detection.py")
 MUTATIONS = [
+    # Envelope: objects closing from behind, objects near a pole of the sphere
+    Mutation(
+        "aft_object_kept_on_its_side",
+        f"{PKG}/core/vpc/reference_choice.py",
+        "    if bearing > settings.mirror_aft_bearing:",
+        "    if False:",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "pole_bounds_not_widened",
+        f"{PKG}/core/vpc/avoider.py",
+        "            self.solver.set_feature_bounds(widened if outside else None, None)",
+        "            self.solver.set_feature_bounds(None, None)",
+        ("test/test_avoider.py",),
+    ),
+    # Detector: compiled kernel and tracking window
+    Mutation(
+        "hmm_kernel_forgets_memory",
+        f"{PKG}/core/detection/kernels.py",
+        "                    t = e[i] + alpha * m",
+        "                    t = e[i] + alpha * alpha * m",
+        DETECTION_TESTS,
+    ),
+    Mutation(
+        "hmm_kernel_edge_unclamped",
+        f"{PKG}/core/detection/kernels.py",
+        "    left, right = max(s - 1, x_lo), min(s + 1, x_hi - 1)",
+        "    left, right = s, s",
+        DETECTION_TESTS,
+    ),
+    Mutation(
+        "window_crop_without_margin",
+        f"{PKG}/core/detection/detector.py",
+        "        margin = 2 * (s.structuring_length // 2) + 2",
+        "        margin = 0",
+        DETECTION_TESTS,
+    ),
+    Mutation(
+        "window_maps_swapped_not_copied",
+        f"{PKG}/core/detection/temporal.py",
+        "        if window is None:\n            self._previous, self._current",
+        "        if True:\n            self._previous, self._current",
+        DETECTION_TESTS,
+    ),
     # Flying it on a real vehicle: activation, failsafe, health, outputs, parameters
     Mutation(
         "managed_commands_while_inactive",

@@ -44,6 +44,8 @@ vpc_avoider:
       los_rate_threshold: 0.01
       # on a collision course, an object ahead beyond this bearing is passed behind [rad] (range 0 … 1.5708)
       pass_behind_bearing: 0.698131701
+      # on a collision course, an object aft of this bearing is put on the other side [rad] (range 1.5708 … 3.14159)
+      mirror_aft_bearing: 2.094395102
       # within this of the nose / horizon the side is the preference (turn right, pass above) [rad] (range 0 … 0.785398)
       side_deadband: 0.052359878
       # γ* is at least this further aft than the object's first γ (never turn towards it) [rad] (range 0 … 3.14159)

@@ -160,20 +160,41 @@ def test_bad_inputs_are_counted_not_raised():
 
 @pytest.mark.parametrize(
     ("gamma_deg", "expected_side"),
-    [(60.0, -1.0), (-60.0, 1.0), (20.0, 1.0), (-20.0, -1.0), (150.0, 1.0)],
+    [
+        (60.0, -1.0),
+        (-60.0, 1.0),
+        (20.0, 1.0),
+        (-20.0, -1.0),
+        (100.0, 1.0),
+        (150.0, -1.0),
+        (-170.0, 1.0),
+    ],
 )
 def test_constant_bearing_passes_behind_a_fast_crosser_and_away_from_a_slow_one(
     gamma_deg, expected_side
 ):
     """Collision course (bearing constant): beyond pass_behind_bearing (40°) ahead, the
     object is crossing faster than the aircraft: γ* takes the other side (pass behind it);
-    closer to the nose, or behind the beam, the side where it appears."""
+    closer to the nose, or just aft of the beam, the side where it appears; aft of
+    mirror_aft_bearing (120°: overtaking) the other side, turning through the tail."""
     avoider = VpcAvoider(VpcSettings().with_overrides(avoidance={"engage_window_s": 0.4}))
     t, out = 0.0, None
     while avoider.mode is Mode.CRUISE:
         out = avoider.step(_state(t), _feature(t, sigma_deg=85.0, gamma_deg=gamma_deg))
         t += 0.04
     assert math.copysign(1.0, out.reference[4]) == expected_side
+
+
+def test_a_feature_nearer_a_pole_than_the_bounds_is_solved_not_held():
+    """An object straight below (σ = 5°, inside σ_min = 20°): (24a) widened around it keeps
+    the QP feasible, so the VPC flies (no fallback hover) and moves σ away from the pole."""
+    avoider = VpcAvoider(VpcSettings().with_overrides(avoidance={"engage_window_s": 0.0}))
+    outs = [avoider.step(_state(0.04 * k), _feature(0.04 * k, 5.0, -30.0)) for k in range(10)]
+    assert all(o.mode is Mode.AVOID for o in outs)
+    assert avoider.solver.counters.failures == 0
+    assert all(o.solve is not None and o.solve.ok for o in outs)
+    sigma_path = outs[-1].solve.states[:, 3]
+    assert sigma_path[-1] > sigma_path[0]  # the plan moves the object off the pole
 
 
 def test_avoidance_ends_after_max_avoid_time():

@@ -99,6 +99,12 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         0.0,
         PI / 2,
     ),
+    "avoidance.mirror_aft_bearing": (
+        "rad",
+        "on a collision course, an object aft of this bearing is put on the other side",
+        PI / 2,
+        PI,
+    ),
     "avoidance.max_altitude_excursion_m": (
         "m",
         "while avoiding, the altitude stays this close to the one held before",

@@ -408,10 +408,19 @@ class VpcAvoider:
         the object's own motion has carried it towards the edge). x0's and s*'s γ are put
         on the box's arc, where the bounds apply (the cost wraps γ errors anyway)."""
         view = self._view
-        if view is None or self.reference is None:
+        if self.reference is None:
             return
         sigma, gamma = float(x0[3]), float(x0[4])
         slack, b = VIEW_SLACK, self.settings.bounds
+        if view is None:
+            # The whole sphere: the σ bounds of (24a) keep the feature off the poles, but
+            # an object already nearer a pole than they allow (straight below a climbing
+            # one) would make every QP infeasible and leave the aircraft on the fallback
+            # hover. Widen them to hold the present feature; s* then moves it away.
+            outside = not (b.sigma_min + slack <= sigma <= b.sigma_max - slack)
+            widened = (min(b.sigma_min, sigma - slack), max(b.sigma_max, sigma + slack))
+            self.solver.set_feature_bounds(widened if outside else None, None)
+            return
         sigma_bounds = (
             min(max(view.sigma_min, b.sigma_min), sigma - slack),
             max(min(view.sigma_max, b.sigma_max), sigma + slack),

@@ -11,7 +11,8 @@ Pure functions of the avoidance settings, the detections collected before engagi
   (``side_selection = los_rate``) or the object's side (``position``, the paper); within
   ``side_deadband`` of the nose the preference is "object left" (turn right, as the rules
   of the air ask of aircraft meeting head-on); on a constant bearing an object ahead beyond
-  ``pass_behind_bearing`` is passed behind;
+  ``pass_behind_bearing`` is passed behind, and one aft of ``mirror_aft_bearing`` (closing
+  from behind) is put on the other side, the turn going through the tail;
 * magnitudes that never turn the aircraft towards the object: |γ*| ≥ |γ₀| +
   ``turn_away_margin`` (≤ ``max_gamma_ref``), |σ* − π/2| ≥ |σ₀ − π/2| −
   ``sigma_toward_allowance`` (≤ ``max_sigma_ref_offset``), and at least
@@ -95,7 +96,11 @@ def lateral_side(
     # track points from its side towards the track, and at |γ| > 45° (90° crossing) it is
     # faster than the aircraft; turning away would fly with it and be caught. Keep it on
     # the other side instead: turn towards where it comes from and pass behind it.
-    if settings.pass_behind_bearing < abs(feature.gamma) < math.pi / 2:
+    bearing = abs(wrap_scalar(feature.gamma))
+    if settings.pass_behind_bearing < bearing < math.pi / 2:
+        return -by_position
+    # Closing from behind: mirror it across the line of sight, turning through the tail.
+    if bearing > settings.mirror_aft_bearing:
         return -by_position
     return by_position
 

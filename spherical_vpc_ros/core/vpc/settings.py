@@ -188,6 +188,11 @@ class AvoidanceSettings:
     # On a collision course (LOS rate below the threshold) an object ahead at a bearing
     # |γ| above this is crossing faster than the aircraft: pass behind it (π/2 = never).
     pass_behind_bearing: float = math.radians(40.0)
+    # On a collision course an object aft of this bearing |γ| (closing from behind) is put
+    # on the other side: the turn goes through the tail, away from it, and changes the line
+    # of sight's cross velocity by v(sin β₀ + sin β) instead of v|sin β₀ − sin β| (β: the
+    # angle off "directly away"). π = never.
+    mirror_aft_bearing: float = math.radians(120.0)
     # Within this of the nose (γ) or the horizon (σ), averaged over the engage window, the
     # side is a fixed preference (object left: turn right; object below: pass above).
     side_deadband: float = math.radians(3.0)
@@ -345,6 +350,12 @@ class AvoidanceSettings:
             "avoidance.pass_behind_bearing",
             "[0, π/2] rad",
             self.pass_behind_bearing,
+        )
+        _require(
+            math.pi / 2 <= self.mirror_aft_bearing <= math.pi,
+            "avoidance.mirror_aft_bearing",
+            "[π/2, π] rad",
+            self.mirror_aft_bearing,
         )
         _require(
             self.max_avoid_time_s > 0, "avoidance.max_avoid_time_s", "> 0 s", self.max_avoid_time_s
