@@ -54,6 +54,20 @@ MUTATIONS = [
         "            self.solver.set_feature_bounds(None, None)",
         ("test/test_avoider.py",),
     ),
+    Mutation(
+        "limited_view_resume_turns_straight_back",
+        f"{PKG}/core/vpc/avoider.py",
+        "            if self._limited_view() and self.hold is not None",
+        "            if False and self.hold is not None",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "mirrored_side_switched_back",
+        f"{PKG}/core/vpc/avoider.py",
+        "        if verdict and switch and not self._limited_view() and not self._mirrored:",
+        "        if verdict and switch and not self._limited_view():",
+        ("test/test_encounter_classes.py",),
+    ),
     # Detector: compiled kernel and tracking window
     Mutation(
         "hmm_kernel_forgets_memory",

@@ -141,6 +141,9 @@ class VpcAvoider:
         self.reference: np.ndarray | None = None
         self._engaged_at = math.nan
         self._stopped_at = math.nan
+        # What RESUME flies (None: the course held before the encounter).
+        self._resume_target: FlightCondition | None = None
+        self._mirrored = False  # γ* put on the other side of an object closing from behind
         self._armed = False
         self._last_feature: FeatureMeasurement | None = None
         self._predicted: np.ndarray | None = None  # (σ, γ) propagated while the feature is lost
@@ -203,6 +206,8 @@ class VpcAvoider:
                 events.append("engaged")
         if self.mode in (Mode.AVOID, Mode.HOLD):
             output = self._avoid(state, feature if fresh else None, events)
+        elif self.mode is Mode.RESUME:
+            output = self._cruise_output(state, events, self._resume_target)
         else:
             output = self._cruise_output(state, events)
         self._last_time = state.time_s
@@ -260,6 +265,13 @@ class VpcAvoider:
         self._window.clear()
         self._bearing_watch.restart(state.time_s)
         self._side_judged = False
+        # An object closing from behind put on the other side at engagement has had the
+        # switch the constant-bearing watch would make (it takes longer to show, the turn
+        # going through the tail): the watch must not switch it back.
+        gamma0 = wrap_scalar(feature.gamma)
+        self._mirrored = (
+            abs(gamma0) > self.settings.avoidance.mirror_aft_bearing and gamma0 * gamma_ref < 0
+        )
         self._losses = 0
         self.reference = np.array([state.yaw, 0.0, 0.0, sigma_ref, gamma_ref])
         self.mode = Mode.AVOID
@@ -368,7 +380,7 @@ class VpcAvoider:
         # With a limited view (a forward camera) the other side lies across the nose: the
         # switch would turn through the object; letting it pass (_let_pass) does better.
         switch = self.settings.avoidance.switch_side_on_constant_bearing
-        if verdict and switch and not self._limited_view():
+        if verdict and switch and not self._limited_view() and not self._mirrored:
             self.reference[4] = -self.reference[4]
             if self._view is not None:
                 self.reference[3:5] = self._view.clip(*self.reference[3:5])
@@ -471,13 +483,23 @@ class VpcAvoider:
         result: SolveResult | None = None,
     ) -> AvoiderOutput:
         events.append(event)
+        # With a view limited in azimuth the object may still be ahead and closing when the
+        # engagement ends (J_OPT ≤ ε holds it near a constant bearing inside the view):
+        # turning and descending straight back to the old course would fly at it again.
+        # RESUME then flies on at the present heading and altitude until re-armed; CRUISE
+        # returns to the old course after that.
+        self._resume_target = (
+            FlightCondition(state.yaw, float(state.position_ned[2]), self.hold.forward_speed)
+            if self._limited_view() and self.hold is not None
+            else None
+        )
         if self._view is not None:
             self.solver.set_feature_bounds(None, None)
             self._view = None
         self.counters.stops += 1
         self.mode = Mode.RESUME
         self._stopped_at = state.time_s
-        output = self._cruise_output(state, events)
+        output = self._cruise_output(state, events, self._resume_target)
         if result is not None:  # keep the J_OPT that triggered the stop in the record
             output = AvoiderOutput(**{**output.__dict__, "cost": result.cost, "solve": result})
         return output
