@@ -5,7 +5,7 @@ wrap, anti-windup off, a bound dropped, the review's robustness fixes undone), r
 tests that guard it, and restores the file. A mutation *survives* when those tests still
 pass: the suite cannot see that error. Run from the repository root after ``make test``:
 
-    .venv/bin/python benchmarks/seeded_mutations.py [--only NAME]
+    .venv/bin/python benchmarks/seeded_mutations.py [--only NAME[,NAME…]]
 
 Last line: ``killed=<k> survived=<s> total=<n>``. Takes a few minutes (the compiled VPC is
 rebuilt for every mutation of the OCP, ≈ 4 s each).
@@ -67,6 +67,20 @@ MUTATIONS = [
         "        if verdict and switch and not self._limited_view() and not self._mirrored:",
         "        if verdict and switch and not self._limited_view():",
         ("test/test_encounter_classes.py",),
+    ),
+    Mutation(
+        "constant_bearing_keeps_the_view",
+        f"{PKG}/core/vpc/avoider.py",
+        "        if verdict and self._limited_view():",
+        "        if False:",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "abandoned_view_loss_hovers",
+        f"{PKG}/core/vpc/avoider.py",
+        "        view, last = self._view or self._abandoned_view, self._predicted",
+        "        view, last = self._view, self._predicted",
+        ("test/test_avoider.py",),
     ),
     # Detector: compiled kernel and tracking window
     Mutation(
@@ -442,9 +456,10 @@ def run(mutation: Mutation) -> tuple[bool, float]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--only", help="run just this mutation")
+    parser.add_argument("--only", help="run just these mutations (comma-separated names)")
     args = parser.parse_args()
-    chosen = [m for m in MUTATIONS if args.only in (None, m.name)]
+    wanted = set(args.only.split(",")) if args.only else None
+    chosen = [m for m in MUTATIONS if wanted is None or m.name in wanted]
     killed = 0
     for mutation in chosen:
         dead, seconds = run(mutation)

@@ -527,6 +527,30 @@ def test_after_a_stop_in_a_limited_view_resume_flies_on_before_turning_back(limi
         assert all(o.yaw_rate_cmd < -0.1 and o.v_down_ref > 0.1 for o in resume)
 
 
+def test_a_constant_bearing_inside_a_forward_view_gives_the_view_up():
+    """Held inside a forward camera's view on a constant world bearing (a collision course
+    the view leaves no escape from): the watch lets the view go and s* becomes the
+    unconstrained one; a loss after that, at the view's edge, flies on (no hover)."""
+    avoider = _forward_view_avoider(engage_window_s=0.4)
+    events = _avoid_with_world_bearing(avoider, 0.0, 6.0, gamma_deg=-15.0)
+    names = [e for _, e in events]
+    assert names.count("view_given_up") == 1 and "side_switched" not in names
+    assert avoider.counters.view_given_up == 1
+    assert avoider.reference is not None
+    assert abs(math.degrees(avoider.reference[4])) == pytest.approx(110.0)  # the paper's γ*
+    t = 6.0
+    for gamma in np.linspace(-34.0, -44.0, 10):  # it leaves the view at the side
+        avoider.step(_state(t), _feature(t, 80.0, float(gamma)))
+        t += 0.04
+    lost = [avoider.step(_state(t + 0.04 * k), None) for k in range(1, 20)]
+    assert any("lost_at_view_edge" in o.events for o in lost)
+    assert all(o.forward_speed_ref == pytest.approx(0.2) for o in lost if o.mode is Mode.HOLD)
+    # A static object's line of sight turns in the world: the view is kept.
+    turning = _forward_view_avoider(engage_window_s=0.4)
+    kept = [e for _, e in _avoid_with_world_bearing(turning, 0.1, 6.0, gamma_deg=-15.0)]
+    assert "view_given_up" not in kept
+
+
 def test_a_feature_lost_inside_the_view_still_holds_as_in_the_paper():
     avoider = _forward_view_avoider()
     t, _ = _engage(avoider, 80.0, 5.0)

@@ -144,6 +144,8 @@ class VpcAvoider:
         # What RESUME flies (None: the course held before the encounter).
         self._resume_target: FlightCondition | None = None
         self._mirrored = False  # γ* put on the other side of an object closing from behind
+        self._free_reference = (0.0, 0.0)  # (σ*, γ*) as chosen, before a view's bounds
+        self._abandoned_view: CoverageBox | None = None  # the view this engagement let go
         self._armed = False
         self._last_feature: FeatureMeasurement | None = None
         self._predicted: np.ndarray | None = None  # (σ, γ) propagated while the feature is lost
@@ -250,6 +252,8 @@ class VpcAvoider:
 
     def _engage(self, state: AircraftState, feature: FeatureMeasurement) -> None:
         sigma_ref, gamma_ref = choose_references(self.settings.avoidance, self._window, feature)
+        self._free_reference = (sigma_ref, gamma_ref)  # s* before the view's bounds
+        self._abandoned_view = None
         self._view = box_for(self._coverage, feature.sigma, feature.gamma)
         if self._view is not None:  # s* inside the rig's view: never lose it by design ...
             in_view = self._view.clip(sigma_ref, gamma_ref)
@@ -260,7 +264,7 @@ class VpcAvoider:
             ):
                 sigma_ref, gamma_ref = in_view
             else:  # ... unless the view leaves no escape: then escape, and let it go
-                self._view = None
+                self._abandoned_view, self._view = self._view, None
                 self.counters.view_given_up += 1
         self._window.clear()
         self._bearing_watch.restart(state.time_s)
@@ -380,12 +384,26 @@ class VpcAvoider:
         # With a limited view (a forward camera) the other side lies across the nose: the
         # switch would turn through the object; letting it pass (_let_pass) does better.
         switch = self.settings.avoidance.switch_side_on_constant_bearing
+        if verdict and self._limited_view():
+            # Held inside the view on a constant bearing: the view leaves no escape. Let it
+            # go and fly the unconstrained s*, as at an engagement whose view leaves none.
+            self._give_up_view()
+            events.append("view_given_up")
+            return
         if verdict and switch and not self._limited_view() and not self._mirrored:
             self.reference[4] = -self.reference[4]
             if self._view is not None:
                 self.reference[3:5] = self._view.clip(*self.reference[3:5])
             self.counters.side_switches += 1
             events.append("side_switched")
+
+    def _give_up_view(self) -> None:
+        """Fly the unconstrained s* from now on; the object may leave the view."""
+        assert self.reference is not None
+        self._abandoned_view, self._view = self._view, None
+        self.solver.set_feature_bounds(None, None)
+        self.reference[3:5] = self._free_reference
+        self.counters.view_given_up += 1
 
     def _limited_view(self) -> bool:
         """Does this engagement fly in a view limited in azimuth (e.g. a forward camera)?"""
@@ -396,7 +414,8 @@ class VpcAvoider:
         the heading at detection and the altitude held before (the paper's hover). One lost
         at the edge of a limited view has left it — an object passing beside or behind:
         keep flying the present heading and altitude, away from where it was last seen."""
-        view, last = self._view, self._predicted
+        # (A view given up still tells where the object left it.)
+        view, last = self._view or self._abandoned_view, self._predicted
         if view is not None and last is not None and view.depth(*last) < VIEW_EDGE:
             events.append("lost_at_view_edge")
             speed = self.settings.model.forward_speed_mps
