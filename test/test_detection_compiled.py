@@ -75,6 +75,31 @@ def test_a_window_update_equals_the_whole_frame_inside_the_window(velocities):
     np.testing.assert_array_equal(got[outside], before[outside])
 
 
+def test_after_window_frames_the_outside_continues_from_the_last_whole_frame():
+    """Window frames leave T_b outside the window as the last whole frame left it, so the
+    next whole frame continues from there: outside the window (less the reach of the
+    branch shifts) it equals a bank that skipped the window frames."""
+    velocities = VELOCITY_SETS[1]
+    shape, window = (40, 60), (5, 21, 30, 58)
+    frames = _response_sequence(shape, 6, seed=8)
+    statistics = LocalStatistics(frames[0], 8, 1.0)
+    args = (statistics.mean, statistics.inverse_std, 6.0)
+    gated = HmmFilterBank(velocities, 0.85, 2.0)
+    skipped = HmmFilterBank(velocities, 0.85, 2.0)
+    for bank in (gated, skipped):
+        bank.update_compiled(frames[0], *args)
+        bank.update_compiled(frames[1], *args)
+    gated.update_compiled(frames[2], *args, window=window)  # one window frame
+    expected = skipped.update_compiled(frames[3], *args).copy()
+    got = gated.update_compiled(frames[3], *args)
+    reach = 1 + max(max(abs(dx), abs(dy)) for dx, dy in velocities)
+    r0, r1, c0, c1 = window
+    far = np.ones(shape, bool)
+    far[max(0, r0 - reach) : r1 + reach, max(0, c0 - reach) : c1 + reach] = False
+    np.testing.assert_array_equal(got[far], expected[far])
+    assert expected[far].max() > 1.0  # evidence there, not a comparison of zeros
+
+
 def _track_run(settings: DetectorSettings, seed: int, frames: int = 60, visible=None):
     """Detections of a moving target on rendered sky (a fixed seed: both runs see the same
     images)."""
