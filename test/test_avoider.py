@@ -496,22 +496,28 @@ def test_a_feature_drifting_out_of_view_is_let_pass_not_chased():
     assert hold and all(o.forward_speed_ref == pytest.approx(0.2) for o in hold)
 
 
-@pytest.mark.parametrize("limited", [True, False])
-def test_after_a_stop_in_a_limited_view_resume_flies_on_before_turning_back(limited):
+@pytest.mark.parametrize(
+    ("limited", "gamma_deg", "flies_on"),
+    [(True, 20.0, True), (False, 20.0, False)],
+)
+def test_after_a_stop_in_a_limited_view_resume_flies_on_before_turning_back(
+    limited, gamma_deg, flies_on
+):
     """A stop with a forward camera: the object may still be ahead and closing, so RESUME
-    holds the heading and altitude of the stop until re-armed (no yaw rate, no descent);
-    with the whole sphere it returns to the course held before, as in the paper."""
+    holds the heading and altitude of the stop until re-armed (no yaw rate, no climb or
+    descent); under full coverage RESUME returns to the course held before, as in the
+    paper."""
     avoidance = {"max_avoid_time_s": 0.5, "rearm_delay_s": 2.0}
     if limited:
         avoider = _forward_view_avoider(**avoidance)
     else:
         avoider = VpcAvoider(VpcSettings().with_overrides(avoidance=avoidance))
-    t, _ = _engage(avoider, 80.0, 20.0)
+    t, _ = _engage(avoider, 80.0, gamma_deg)
     turned = AircraftState(time_s=t, position_ned=np.array([0.0, 0.0, -1.6]), yaw=0.5)
     events: list[str] = []
     for k in range(40):  # until the engagement ends (here on the time bound)
         turned = dataclasses.replace(turned, time_s=t + 0.04 * k)
-        out = avoider.step(turned, _feature(turned.time_s, 80.0, 20.0))
+        out = avoider.step(turned, _feature(turned.time_s, 80.0, gamma_deg))
         events += out.events
         if avoider.mode is Mode.RESUME:
             break
@@ -521,7 +527,7 @@ def test_after_a_stop_in_a_limited_view_resume_flies_on_before_turning_back(limi
         for k in range(1, 10)
     ]
     assert all(o.mode is Mode.RESUME for o in resume)
-    if limited:  # on at yaw 0.5 rad and 1.6 m
+    if flies_on:  # on at yaw 0.5 rad and 1.6 m
         assert all(abs(o.yaw_rate_cmd) < 1e-9 and abs(o.v_down_ref) < 1e-9 for o in resume)
     else:  # back towards yaw 0 and 1.0 m: turn left, descend
         assert all(o.yaw_rate_cmd < -0.1 and o.v_down_ref > 0.1 for o in resume)
