@@ -398,8 +398,8 @@ MUTATIONS = [
     Mutation(
         "turn_towards_allowed",
         f"{PKG}/core/vpc/reference_choice.py",
-        "wanted = abs(float(wrap_to_pi(feature.gamma))) + settings.turn_away_margin",
-        "wanted = abs(float(wrap_to_pi(feature.gamma))) - settings.turn_away_margin",
+        "wanted = abs(wrap_scalar(feature.gamma)) + settings.turn_away_margin",
+        "wanted = abs(wrap_scalar(feature.gamma)) - settings.turn_away_margin",
         ("test/test_avoider.py",),
     ),
     Mutation(
