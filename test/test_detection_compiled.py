@@ -193,6 +193,14 @@ def test_a_lost_target_sends_the_detector_back_to_whole_frames():
     assert detector.counters.window_frames == windowed_while_visible
 
 
+def test_the_reference_path_tracks_without_windows():
+    """compiled: false with the default search_every_frames: the OpenCV reference processes
+    every frame whole (it has no window path) and still tracks."""
+    run, detector = _track_run(DetectorSettings(compiled=False), seed=1, frames=30)
+    assert detector.counters.window_frames == 0
+    assert sum(d is not None for _, d in run[10:]) == 20
+
+
 def test_no_window_without_a_track():
     """Target-free sky: every frame is processed whole (the false-alarm figures are those
     of the whole-frame detector)."""

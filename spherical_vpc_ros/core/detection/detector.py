@@ -238,11 +238,11 @@ class PointDetector:
             self._workspace = Workspace(gray.shape)
         window = self.last_window = self._tracking_window(gray.shape)
         if window is None:
-            response, pooled_window = self._spatial_full(gray, mask)
+            response = self._spatial_full(gray, mask)
         else:
-            response, pooled_window = self._spatial_window(gray, mask, window)
-        score = self._temporal(pooled_window)
-        peaks = self._peaks(score, pooled_window)
+            response = self._spatial_window(gray, mask, window)
+        score = self._temporal(window)
+        peaks = self._peaks(score, window)
         # A peak counts as a measurement only with evidence in this very frame (single-frame
         # SNR above β); otherwise it is the HMM's memory of a target that has gone (a
         # dropout): the track coasts on its velocity instead of following a decaying peak.
@@ -260,6 +260,7 @@ class PointDetector:
         s, track = self.settings, self._track
         if (
             s.search_every_frames == 1
+            or not s.compiled  # the reference path processes whole frames only
             or s.max_candidates > 1  # candidates elsewhere are wanted every frame
             or track is None
             or track.missed > 0
@@ -279,10 +280,9 @@ class PointDetector:
             return None
         return row0, row1, col0, col1
 
-    def _spatial_full(
-        self, gray: np.ndarray, mask: np.ndarray | None
-    ) -> tuple[np.ndarray, tuple[int, int, int, int]]:
-        """Stage 1 over the whole frame: CMO response (full res) and the pooled map."""
+    def _spatial_full(self, gray: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+        """Stage 1 over the whole frame: the CMO response (full res, returned) and the
+        pooled map (``workspace.pooled``)."""
         s, ws = self.settings, self._workspace
         assert ws is not None
         if s.presmooth:  # [1 2 1]/4 binomial ≈ Gaussian σ 0.85 px, matched to the PSF
@@ -298,11 +298,11 @@ class PointDetector:
             or self.counters.frames % s.statistics_every_frames == 0
         ):
             self._statistics = LocalStatistics(pooled, s.noise_window, s.noise_floor)
-        return response, (0, pooled.shape[0], 0, pooled.shape[1])
+        return response
 
     def _spatial_window(
         self, gray: np.ndarray, mask: np.ndarray | None, window: tuple[int, int, int, int]
-    ) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+    ) -> np.ndarray:
         """Stage 1 in the tracking window only: the CMO of a crop with a margin wide enough
         that the response inside equals the whole frame's, written into the full-size
         response and pooled maps (elsewhere they keep the last full frame's values)."""
@@ -336,7 +336,7 @@ class PointDetector:
             pooled_sub = cv2.bitwise_and(pooled_sub, self._pooled_mask(mask)[row0:row1, col0:col1])
         ws.pooled[row0:row1, col0:col1] = pooled_sub
         self.counters.window_frames += 1
-        return response, window
+        return response
 
     def _crop_workspace(self, shape: tuple[int, int]) -> Workspace:
         cached = self._crop_workspaces.get(shape)
@@ -344,18 +344,15 @@ class PointDetector:
             cached = self._crop_workspaces[shape] = Workspace(shape)
         return cached
 
-    def _temporal(self, window: tuple[int, int, int, int]) -> np.ndarray:
-        """Stage 2: SNR and the HMM bank (in ``window`` only when it is not the whole map)."""
+    def _temporal(self, window: tuple[int, int, int, int] | None) -> np.ndarray:
+        """Stage 2: SNR and the HMM bank (in ``window`` only, if given)."""
         s, ws, stats = self.settings, self._workspace, self._statistics
         assert ws is not None and ws.pooled is not None and stats is not None
-        whole = window == (0, ws.pooled.shape[0], 0, ws.pooled.shape[1])
         if s.compiled:
             score = self._bank.update_compiled(
-                ws.pooled, stats.mean, stats.inverse_std, s.snr_clip, None if whole else window
+                ws.pooled, stats.mean, stats.inverse_std, s.snr_clip, window
             )
-        else:
-            if not whole:
-                raise AssertionError("the reference path processes whole frames only")
+        else:  # (never windowed: _tracking_window)
             score = self._bank.update(stats.snr(ws.pooled, s.snr_clip))
         self.last_score_map = score
         return score
@@ -374,10 +371,11 @@ class PointDetector:
         return cached[1]
 
     def _peaks(
-        self, score: np.ndarray, window: tuple[int, int, int, int]
+        self, score: np.ndarray, window: tuple[int, int, int, int] | None
     ) -> list[tuple[int, int]]:
+        """Peaks of the score above the threshold, searched in ``window`` if given."""
         s = self.settings
-        row0, row1, col0, col1 = window
+        row0, row1, col0, col1 = window or (0, score.shape[0], 0, score.shape[1])
         _, best, _, location = cv2.minMaxLoc(score[row0:row1, col0:col1])
         if best < s.detection_threshold:
             return []
