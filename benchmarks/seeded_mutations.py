@@ -50,8 +50,8 @@ MUTATIONS = [
     Mutation(
         "pole_bounds_not_widened",
         f"{PKG}/core/vpc/avoider.py",
-        "            self.solver.set_feature_bounds(widened if outside else None, None)",
-        "            self.solver.set_feature_bounds(None, None)",
+        "        sigma_bounds = (min(low, sigma - slack), max(high, sigma + slack))",
+        "        sigma_bounds = (low, high)",
         ("test/test_avoider.py",),
     ),
     Mutation(

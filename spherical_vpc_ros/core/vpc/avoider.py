@@ -434,29 +434,22 @@ class VpcAvoider:
         return reference
 
     def _bound_to_view(self, x0: np.ndarray) -> None:
-        """Constraint (24a) on the coverage box of this engagement: σ, γ of the prediction
-        stay inside it (widened to hold the present feature, so the QP stays feasible when
-        the object's own motion has carried it towards the edge). x0's and s*'s γ are put
-        on the box's arc, where the bounds apply (the cost wraps γ errors anyway)."""
+        """Constraint (24a) on the coverage box of this engagement (the settings' σ bounds
+        with the whole sphere): σ, γ of the prediction stay inside it, widened to hold the
+        present feature, so the QP stays feasible when the object's own motion has carried
+        it towards the edge — or, with the whole sphere, when it is already nearer a pole
+        than the σ bounds allow (straight below a climbing object: every QP infeasible, the
+        fallback hovering; s* then moves it away). x0's and s*'s γ are put on the box's
+        arc, where the bounds apply (the cost wraps γ errors anyway)."""
         view = self._view
         if self.reference is None:
             return
         sigma, gamma = float(x0[3]), float(x0[4])
         slack, b = VIEW_SLACK, self.settings.bounds
-        if view is None:
-            # The whole sphere: the σ bounds of (24a) keep the feature off the poles, but
-            # an object already nearer a pole than they allow (straight below a climbing
-            # one) would make every QP infeasible and leave the aircraft on the fallback
-            # hover. Widen them to hold the present feature; s* then moves it away.
-            outside = not (b.sigma_min + slack <= sigma <= b.sigma_max - slack)
-            widened = (min(b.sigma_min, sigma - slack), max(b.sigma_max, sigma + slack))
-            self.solver.set_feature_bounds(widened if outside else None, None)
-            return
-        sigma_bounds = (
-            min(max(view.sigma_min, b.sigma_min), sigma - slack),
-            max(min(view.sigma_max, b.sigma_max), sigma + slack),
-        )
-        if view.full_circle:
+        low = b.sigma_min if view is None else max(view.sigma_min, b.sigma_min)
+        high = b.sigma_max if view is None else min(view.sigma_max, b.sigma_max)
+        sigma_bounds = (min(low, sigma - slack), max(high, sigma + slack))
+        if view is None or view.full_circle:
             self.solver.set_feature_bounds(sigma_bounds, None)
             return
         centre = 0.5 * (view.gamma_min + view.gamma_max)
