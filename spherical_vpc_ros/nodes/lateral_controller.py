@@ -45,7 +45,6 @@ from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     LATCHED_QOS,
     SENSOR_QOS,
-    assess_health,
     clock_seconds,
     diagnostic_array,
     diagnostics_timer,
@@ -302,10 +301,7 @@ class LateralControllerNode(ManagedCommandNode):
             "rejected inputs": self.counters["rejected"],
             "callback errors": self.counters["callback_errors"],
         }
-        level, cause, _ = assess_health(self, self.health, faults)
-        if level < Level.ERROR and not self.commanding():
-            return Level.OK, ""  # inputs are not expected to flow before activation
-        return level, cause
+        return self._assess_inputs(self.health, faults)
 
     def _publish_diagnostics(self) -> None:
         level, cause = self._assess()

@@ -22,8 +22,8 @@ from rclpy.timer import Timer
 from std_msgs.msg import String
 from std_srvs.srv import SetBool
 
-from spherical_vpc_ros.core.health import Level
-from spherical_vpc_ros.nodes.common import LATCHED_QOS
+from spherical_vpc_ros.core.health import HealthMonitor, Level
+from spherical_vpc_ros.nodes.common import LATCHED_QOS, assess_health
 from spherical_vpc_ros.nodes.params import ParamSpec
 
 #: Lifecycle states ``autostart`` may name.
@@ -79,6 +79,16 @@ class ManagedCommandNode(LifecycleNode):
 
     def _release(self) -> None:
         """Called by cleanup/shutdown after the topics are destroyed."""
+
+    # ------------------------------------------------------------ for subclasses
+    def _assess_inputs(self, health: HealthMonitor, faults: dict[str, int]) -> tuple[Level, str]:
+        """:func:`~spherical_vpc_ros.nodes.common.assess_health` of ``faults`` (totals by
+        kind); below ERROR a node that is not commanding is OK, since its inputs are not
+        expected to flow before activation."""
+        level, cause, _ = assess_health(self, health, faults)
+        if level < Level.ERROR and not self.commanding():
+            return Level.OK, ""
+        return level, cause
 
     # ------------------------------------------------------------ lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
