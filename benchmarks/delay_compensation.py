@@ -1,15 +1,21 @@
 """Image-delay compensation on the fig. 4 camera encounter: tracking with it off and on.
 
 The fig. 4 camera encounter (spiral tracking of the paper's s*, a real camera section) is
-flown with ``sensor.delay_s`` of 0.04, 0.1 and 0.15 s, with ``avoidance.delay_compensation``
-off and on. For each run it prints the total variation of the yaw-rate command (Σ|Δu_ω|,
-rad/s: how much the command chatters) and the RMS error of the *true* feature from s*
-(σ and γ, rad, over AVOID: how well the spiral is tracked), and the minimum range.
+flown with ``sensor.delay_s`` of 0.04, 0.1, 0.15, 0.25 and 0.3 s, with
+``avoidance.delay_compensation`` off and on. For each run it prints the total variation
+of the yaw-rate command (Σ|Δu_ω|, rad/s: how much the command chatters), the RMS error of
+the *true* feature from s* (σ and γ, over AVOID: how well the spiral is tracked) and the
+minimum range.
 
     .venv/bin/python benchmarks/delay_compensation.py [--seeds 3]
 
-Last line (at 0.15 s): ``tv_ratio=<off/on> error_ratio=<off/on>`` (targets ≥ 1.4 both), and
-``sphere_kept=<true|false>`` for both runs.
+Each delay's row pair ends with the off/on ratios of both figures. At 0.15 s and less the
+run is noise-limited, not delay-limited: the chatter comes from the mocap and pixel noise
+(noise-free, the TV is ≈ 2.4 off and 1.0 on at 0.15 s); the uncompensated loop starts to
+oscillate between 0.2 and 0.3 s.
+
+Last line (at 0.15 s, the issue's figure): ``tv_ratio=<off/on> error_ratio=<off/on>``
+(targets ≥ 1.4 both), and ``sphere_kept=<true|false>`` for both runs.
 """
 
 from __future__ import annotations
@@ -27,7 +33,8 @@ from spherical_vpc_ros.sim.closed_loop import MODE_CODES, run_scenario
 from spherical_vpc_ros.sim.scenario import scenario_from_dict
 
 SCENARIO = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "fig4_camera.yaml"
-DELAYS_S = (0.04, 0.1, 0.15)
+DELAYS_S = (0.04, 0.1, 0.15, 0.25, 0.3)
+REPORTED_DELAY_S = 0.15
 
 
 def tracking(delay_s: float, compensate: bool, seed: int) -> dict[str, float]:
@@ -63,11 +70,12 @@ def main() -> None:
     print(f"fig. 4 camera encounter, {args.seeds} seed(s) each; AVOID only")
     print(
         "| delay (s) | compensation | yaw-rate cmd TV (rad/s) | RMS feature error (deg) "
-        "| min range (m) |"
+        "| min range (m) | TV off/on | error off/on |"
     )
-    print("|---|---|---|---|---|")
-    last: dict[bool, dict[str, float]] = {}
+    print("|---|---|---|---|---|---|---|")
+    reported: dict[bool, dict[str, float]] = {}
     for delay in DELAYS_S:
+        pair: dict[bool, dict[str, float]] = {}
         for compensate in (False, True):
             runs = [tracking(delay, compensate, seed) for seed in seeds]
             figures = {
@@ -76,12 +84,20 @@ def main() -> None:
                 "min_range_m": float(min(r["min_range_m"] for r in runs)),
                 "violated": any(r["violated"] for r in runs),
             }
-            last[compensate] = figures
+            pair[compensate] = figures
+            ratios = (
+                f"{pair[False]['tv'] / figures['tv']:.2f} | "
+                f"{pair[False]['rms'] / figures['rms']:.2f} |"
+                if compensate
+                else " | |"
+            )
             print(
                 f"| {delay:.2f} | {'on' if compensate else 'off'} | {figures['tv']:.2f} | "
-                f"{np.degrees(figures['rms']):.2f} | {figures['min_range_m']:.2f} |"
+                f"{np.degrees(figures['rms']):.2f} | {figures['min_range_m']:.2f} | {ratios}"
             )
-    off, on = last[False], last[True]
+        if delay == REPORTED_DELAY_S:
+            reported = pair
+    off, on = reported[False], reported[True]
     kept = not off["violated"] and not on["violated"]
     print(
         f"tv_ratio={off['tv'] / on['tv']:.2f} error_ratio={off['rms'] / on['rms']:.2f} "

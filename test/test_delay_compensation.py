@@ -63,6 +63,41 @@ def test_the_commands_issued_since_the_image_drive_the_prediction():
     assert now.gamma == pytest.approx(expected, abs=1e-5)
 
 
+def test_a_feature_between_control_steps_starts_from_the_yaw_rate_at_its_image_time():
+    """The image at 0.42 s falls inside the step begun at 0.40 s, when the command stepped
+    to u: ω has already risen to u(1 − e^{−0.02λ}) by then. Written out, γ falls by
+    ∫_{0.42}^{1.0} u(1 − e^{−λ(t − 0.4)}) dt."""
+    model = ModelSettings()
+    compensator = DelayCompensator(model, horizon_s=1.0)
+    hover, u, lam = model.mass_kg * model.gravity_mps2, 0.6, model.yaw_damping
+    for k in range(26):
+        t = 0.04 * k
+        command = 0.0 if t < 0.4 - 1e-9 else u
+        compensator.record(AircraftState(t, np.zeros(3), v_forward=0.0), hover, command)
+    feature = FeatureMeasurement(0.42, math.radians(90.0), 0.0)
+    now = compensator.predict(feature, 1.0)
+    a, b = 0.02, 0.6  # the integral's limits, from the step at 0.4 s
+    expected = -u * ((b - a) - (math.exp(-lam * a) - math.exp(-lam * b)) / lam)
+    assert now.gamma == pytest.approx(expected, abs=1e-6)
+
+
+def test_the_yaw_rate_comes_from_the_commands_not_the_noisy_estimate():
+    """A steady turn commanded at u whose estimated ω_z jumps ±0.3 rad/s (mocap yaw noise
+    differentiated): the prediction follows the commands' model, γ falls by u·d."""
+    model = ModelSettings()
+    compensator = DelayCompensator(model, horizon_s=1.0)
+    hover, u = model.mass_kg * model.gravity_mps2, 0.5
+    rng = np.random.default_rng(3)
+    for k in range(51):
+        t = 0.04 * k
+        noisy = u + 0.3 * rng.choice([-1.0, 1.0])
+        state = AircraftState(t, np.zeros(3), yaw_rate=u if k == 0 else noisy, v_forward=0.0)
+        compensator.record(state, hover, u)
+    feature = FeatureMeasurement(1.8, math.radians(90.0), 0.4)
+    now = compensator.predict(feature, 2.0)
+    assert now.gamma == pytest.approx(0.4 - u * 0.2, abs=1e-9)
+
+
 def test_features_of_now_the_future_or_before_the_history_are_left_as_they_are():
     compensator = DelayCompensator(ModelSettings(), horizon_s=0.5)
     _turning(compensator, 0.3, until=2.0)

@@ -35,7 +35,7 @@ class _Sample:
     """What the aircraft did from ``time_s`` on: its estimate then and the command sent."""
 
     time_s: float
-    x: tuple[float, float, float]  # ψ, v_z, ω_z of the estimate
+    x: tuple[float, float, float]  # ψ, v_z of the estimate; ω_z of the model (eq. 10)
     forward_speed: float
     command: tuple[float, float]  # u_T (N), u_ω (rad/s, FRD)
 
@@ -54,10 +54,21 @@ class DelayCompensator:
         """The step at ``state.time_s``: the estimate used and the command issued."""
         if self._samples and state.time_s <= self._samples[-1].time_s:
             self._samples.clear()  # time went back (a replay, a reset): start again
-        x = (state.yaw, state.v_down, state.yaw_rate)
+        x = (state.yaw, state.v_down, self._model_yaw_rate(state))
         self._samples.append(_Sample(state.time_s, x, state.v_forward, (thrust_n, yaw_rate_cmd)))
         while self._samples and self._samples[0].time_s < state.time_s - self.horizon_s:
             self._samples.popleft()
+
+    def _model_yaw_rate(self, state: AircraftState) -> float:
+        """ω_z at ``state.time_s`` as the model (eq. 10) has it under the commands issued —
+        the internal model of a Smith predictor. The estimate's ω_z carries the mocap yaw
+        noise differentiated (σ ≈ 0.04 rad/s at 3 mrad); through ∫ω dt over the delay it
+        would add that noise × ≈ 0.1 s to every predicted γ. The estimate only starts the
+        model (first record, or after a reset); eq. 10 forgets the start within ≈ 3/λ."""
+        if not self._samples:
+            return state.yaw_rate
+        last = self._samples[-1]
+        return aircraft_after(last.x, last.command, state.time_s - last.time_s, self.model)[2]
 
     def predict(self, feature: FeatureMeasurement, now_s: float) -> FeatureMeasurement:
         """``feature`` carried from its image time to ``now_s`` (stamped ``now_s``).
@@ -73,8 +84,11 @@ class DelayCompensator:
             return feature
         times = [s.time_s for s in samples]
         k = bisect.bisect_right(times, feature.time_s + 1e-9) - 1  # the step in force then
-        first = samples[k]
-        x = np.array([*first.x, feature.sigma, feature.gamma])
+        first = samples[k]  # its aircraft state, carried to the image time
+        at_image = aircraft_after(
+            first.x, first.command, feature.time_s - first.time_s, self.model
+        )
+        x = np.array([*at_image, feature.sigma, feature.gamma])
         t = feature.time_s
         for j in range(k, len(samples)):
             end = samples[j + 1].time_s if j + 1 < len(samples) else now_s
@@ -88,31 +102,24 @@ class DelayCompensator:
         )
 
     def _integrate(self, x: np.ndarray, sample: _Sample, start: float, end: float) -> np.ndarray:
-        """Eqs. (9)–(11) and (16)–(17) under ``sample``'s command from ``start`` to ``end``.
-
-        Under a held command the aircraft part is exact: ω_z(t) = u_ω + (ω_0 − u_ω)e^{−λt}
-        (eq. 10), ψ its integral, v_z(t) = v_0 + (g − u_T/m)t (eq. 9). The features follow
-        (16)–(17) along it, integrated with classical RK4 (one step per ``MAX_STEP_S``)."""
+        """Eqs. (9)–(11) and (16)–(17) under ``sample``'s command from ``start`` to ``end``:
+        the aircraft part exact (:func:`aircraft_after`), the features following (16)–(17)
+        along it, integrated with classical RK4 (one step per ``MAX_STEP_S``)."""
         span = end - start
         if span <= 0.0:
             return x
         m = self.model
-        lam, r_star, v_x = m.yaw_damping, m.reference_range_m, sample.forward_speed
-        thrust, u_omega = sample.command
-        psi0, vz0, omega0 = float(x[0]), float(x[1]), float(x[2])
-        accel = m.gravity_mps2 - thrust / m.mass_kg
-
-        def omega(t: float) -> float:
-            return u_omega + (omega0 - u_omega) * math.exp(-lam * t)
+        aircraft = (float(x[0]), float(x[1]), float(x[2]))
 
         def rates(t: float, features: np.ndarray) -> np.ndarray:
+            _, v_z, omega_z = aircraft_after(aircraft, sample.command, t, m)
             return reduced_feature_rates(
                 float(features[0]),
                 float(features[1]),
-                v_x=v_x,
-                v_z=vz0 + accel * t,
-                omega_z=omega(t),
-                range_m=r_star,
+                v_x=sample.forward_speed,
+                v_z=v_z,
+                omega_z=omega_z,
+                range_m=m.reference_range_m,
             )
 
         steps = max(1, math.ceil(span / MAX_STEP_S - 1e-9))
@@ -125,5 +132,22 @@ class DelayCompensator:
             k3 = rates(t + h / 2, features + h / 2 * k2)
             k4 = rates(t + h, features + h * k3)
             features = features + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        psi = psi0 + u_omega * span + (omega0 - u_omega) * (1 - math.exp(-lam * span)) / lam
-        return np.array([psi, vz0 + accel * span, omega(span), *features])
+        return np.array([*aircraft_after(aircraft, sample.command, span, m), *features])
+
+
+def aircraft_after(
+    x: tuple[float, float, float] | np.ndarray,
+    command: tuple[float, float],
+    span: float,
+    model: ModelSettings,
+) -> tuple[float, float, float]:
+    """(ψ, v_z, ω_z) ``span`` seconds after ``x`` under a held ``command`` (u_T, u_ω),
+    exact: ω_z(t) = u_ω + (ω_0 − u_ω)e^{−λt} (eq. 10), ψ its integral, v_z(t) = v_0 +
+    (g − u_T/m)t (eq. 9)."""
+    psi0, vz0, omega0 = float(x[0]), float(x[1]), float(x[2])
+    thrust, u_omega = command
+    lam = model.yaw_damping
+    decay = math.exp(-lam * span)
+    psi = psi0 + u_omega * span + (omega0 - u_omega) * (1 - decay) / lam
+    accel = model.gravity_mps2 - thrust / model.mass_kg
+    return psi, vz0 + accel * span, u_omega + (omega0 - u_omega) * decay
