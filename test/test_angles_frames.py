@@ -85,6 +85,28 @@ def test_euler_round_trip_through_rep103_quaternion(roll, pitch, yaw):
     assert abs(float(angle_diff(y2, yaw))) < 1e-9
 
 
+@given(st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-3.1, 3.1))
+def test_the_written_out_quaternions_are_scipys_frame_changes(roll, pitch, yaw):
+    """Oracle: the rotation matrices ENU ← NED · R_zyx(ψ, θ, φ) · FRD ← FLU through scipy,
+    sign included (scipy's from_matrix makes the largest component positive)."""
+    from spherical_vpc_ros.core.frames import ENU_TO_NED, FLU_TO_FRD
+
+    r_ned_frd = Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_matrix()
+    expected = Rotation.from_matrix(ENU_TO_NED @ r_ned_frd @ FLU_TO_FRD).as_quat()
+    q = enu_quaternion_from_euler_ned(roll, pitch, yaw)
+    assert np.allclose(q, expected, atol=1e-12) or np.allclose(q, -expected, atol=1e-12)
+    if np.max(np.abs(expected)) - np.sort(np.abs(expected))[-2] > 1e-6:  # no tie in sign
+        assert np.allclose(q, expected, atol=1e-12)
+    # and back: the ZYX angles of the NED/FRD matrix of any quaternion's rotation
+    tilted = Rotation.from_euler("xyz", [roll, 0.7 * pitch, yaw]).as_quat()
+    matrix = ENU_TO_NED @ Rotation.from_quat(tilted).as_matrix() @ FLU_TO_FRD
+    yaw2, pitch2, roll2 = Rotation.from_matrix(matrix).as_euler("ZYX")
+    got = euler_ned_from_enu_quaternion(tilted)
+    assert abs(float(angle_diff(got[0], roll2))) < 1e-9
+    assert got[1] == pytest.approx(pitch2, abs=1e-9)
+    assert abs(float(angle_diff(got[2], yaw2))) < 1e-9
+
+
 def test_rotation_maps_body_vectors_consistently():
     q = Rotation.from_euler("xyz", [0.2, -0.3, 1.1]).as_quat()
     r_ned_frd = rotation_ned_frd_from_enu_flu(q)
@@ -98,3 +120,7 @@ def test_bad_quaternion_is_refused():
         euler_ned_from_enu_quaternion([0, 0, 0, 0])
     with pytest.raises(GeometryError):
         euler_ned_from_enu_quaternion([np.nan, 0, 0, 1])
+    with pytest.raises(GeometryError):
+        euler_ned_from_enu_quaternion([0, 0, 1])
+    with pytest.raises(GeometryError):
+        euler_ned_from_enu_quaternion([[0, 0], [0, 1]])
