@@ -193,6 +193,10 @@ def test_the_player_drives_a_live_avoider_like_the_recording(demo_run, tmp_path)
         str(out / "params" / "vpc_avoider.scenario.yaml"),
         "-p",
         "use_sim_time:=true",
+        "-p",
+        # played on the bag's log time, a state arrives as late as the recorder took it:
+        # on a loaded 2-core machine up to 0.4 s after its stamp (the 0.2 s default holds)
+        "state_timeout_s:=0.5",
         "-r",
         "vpc/setpoint:=/live/setpoint",
         "-r",
@@ -242,13 +246,20 @@ def test_the_player_drives_a_live_avoider_like_the_recording(demo_run, tmp_path)
         for _, _, m in messages(recorder_bag, ["/live/setpoint"])
     }
     times = np.array(sorted(recorded))
-    diffs = []
-    for t, yaw_rate in live.items():
+    pairs = []
+    for t in sorted(live):
         nearest = times[np.argmin(np.abs(times - t))]
         if abs(nearest - t) <= 0.021:
-            diffs.append(abs(yaw_rate - recorded[nearest]))
-    assert len(diffs) > 300
-    assert np.median(diffs) < 0.02
+            pairs.append((live[t], recorded[nearest]))
+    assert len(pairs) > 300
+    # Step by step the commands differ by the chatter of whichever sample DDS delivered
+    # first; over half a second (12 steps) that averages out and the spiral's yaw rate
+    # (0.1–0.3 rad/s) must agree.
+    live_cmd, recorded_cmd = np.array(pairs).T
+    kernel = np.ones(12) / 12
+    smoothed = np.convolve(live_cmd, kernel, "valid") - np.convolve(recorded_cmd, kernel, "valid")
+    assert np.median(np.abs(live_cmd - recorded_cmd)) < 0.025
+    assert np.median(np.abs(smoothed)) < 0.01
     modes = [m.data for _, _, m in messages(recorder_bag, ["/live/mode"])]
     recorded_modes = [m.data for _, _, m in messages(out / "bag", ["/vpc/mode"])]
     assert [m for m in modes if m != "hold_no_state"][:3] == [
