@@ -369,9 +369,31 @@ MUTATIONS = [
     Mutation(
         "quaternion_overflow_back",
         f"{PKG}/core/frames.py",
-        "    q = q / largest\n",
-        "",
+        "    x, y, z, w = (v / largest for v in values)\n",
+        "    x, y, z, w = values\n",
         ("test/test_robustness_core.py", "test/test_nodes_fuzz.py"),
+    ),
+    Mutation(
+        "delay_yaw_rate_from_the_noisy_estimate",
+        f"{PKG}/core/vpc/delay.py",
+        "        return aircraft_after(last.x, last.command, state.time_s - last.time_s, "
+        "self.model)[2]",
+        "        return state.yaw_rate",
+        ("test/test_delay_compensation.py",),
+    ),
+    Mutation(
+        "delay_not_carried_to_the_image_stamp",
+        f"{PKG}/core/vpc/delay.py",
+        "            first.x, first.command, feature.time_s - first.time_s, self.model\n",
+        "            first.x, first.command, 0.0, self.model\n",
+        ("test/test_delay_compensation.py",),
+    ),
+    Mutation(
+        "quaternion_sign_rule_dropped",
+        f"{PKG}/core/frames.py",
+        "    return -q if q[int(np.argmax(np.abs(q)))] < 0 else q",
+        "    return q",
+        ("test/test_angles_frames.py",),
     ),
     Mutation(
         "lateral_thrust_check_off",

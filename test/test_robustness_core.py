@@ -30,9 +30,10 @@ G = 9.81
 # ---------------------------------------------------------------- frames
 @pytest.mark.parametrize("big", [1e200, 1e300, 1.7e308])
 def test_huge_quaternion_components_give_the_rotation_not_an_error(big):
-    roll, pitch, yaw = euler_ned_from_enu_quaternion([0.0, 0.0, big, big])
-    reference = euler_ned_from_enu_quaternion([0.0, 0.0, 1.0, 1.0])
+    roll, pitch, yaw = euler_ned_from_enu_quaternion([0.3 * big, 0.0, big, 0.5 * big])
+    reference = euler_ned_from_enu_quaternion([0.3, 0.0, 1.0, 0.5])
     assert (roll, pitch, yaw) == pytest.approx(reference, abs=1e-12)
+    assert min(abs(a) for a in reference) > 0.1  # (not the identity an overflow would give)
 
 
 # ---------------------------------------------------------------- estimator
