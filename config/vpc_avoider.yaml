@@ -58,6 +58,10 @@ vpc_avoider:
       max_sigma_ref_offset: 1.047197551
       # smallest offset of σ* from the horizon for an object first seen aft of the beam [rad] (range 0 … 1.5708)
       aft_sigma_ref_offset: 0.523598776
+      # an object first seen at the edge of a view limited in azimuth: σ* takes it at least this much further from the horizon than its first σ (a vertical escape) [rad] (range 0 … 1.5708)
+      limited_view_sigma_margin: 0.523598776
+      # first seen less than this inside a limited view's edge (or beyond it): just come in from the side (limited_view_sigma_margin applies) [rad] (range 0 … 1.5708)
+      edge_entry_depth: 0.087266463
       # while avoiding, a line of sight turning slower is a collision course [rad/s] (range 0 … 10)
       constant_bearing_rate: 0.03
       # window over which the line-of-sight rate is measured [s] (range 0.001 … 60)

@@ -461,6 +461,42 @@ def _forward_view_avoider(**avoidance) -> VpcAvoider:
     return VpcAvoider(settings)
 
 
+@pytest.mark.parametrize(
+    ("sigma_deg", "limited", "sigma_ref_deg"),
+    [
+        (81.0, False, 80.0),  # full view: the paper's 10° (9° − 15° allowance is less)
+        (81.0, True, 51.0),  # at a limited view's edge: 9° + 30° below the horizon
+        (114.0, True, 144.0),  # above: 24° + 30° above it
+        (114.0, False, 100.0),  # full view: 24° − 15° < 10°
+        (40.0, True, 30.0),  # 50° + 30° is capped at 60°
+    ],
+)
+def test_a_limited_view_takes_sigma_star_away_from_the_objects_altitude(
+    sigma_deg, limited, sigma_ref_deg
+):
+    """|σ* − 90°| = |σ₀ − 90°| + 30° for an object at a limited view's edge, written out:
+    the vertical escape away from the object (a forward camera sees it late and close)."""
+    from spherical_vpc_ros.core.vpc.reference_choice import choose_references
+
+    settings = VpcSettings().with_overrides(avoidance={"side_selection": "position"})
+    feature = _feature(0.0, sigma_deg, 20.0)
+    sigma_ref, _ = choose_references(settings.avoidance, [], feature, limited_view=limited)
+    assert math.degrees(sigma_ref) == pytest.approx(sigma_ref_deg)
+
+
+def test_an_object_entering_at_a_forward_views_edge_gets_sigma_star_away_from_it():
+    """First seen 2° inside the box's side (just come in): σ* 9° + 30° below the horizon
+    (the view, which leaves it no escape, given up); first seen well inside it (17°): the
+    paper's 80°."""
+    edge = _forward_view_avoider(engage_window_s=0.2, side_selection="position")
+    _, out = _engage(edge, 81.0, 35.0)
+    assert edge.counters.view_given_up == 1
+    assert math.degrees(out.reference[3]) == pytest.approx(51.0)
+    inside = _forward_view_avoider(engage_window_s=0.2, side_selection="position")
+    _, out = _engage(inside, 81.0, 20.0)
+    assert math.degrees(out.reference[3]) == pytest.approx(80.0)
+
+
 def test_with_a_forward_view_s_star_and_the_prediction_stay_in_view():
     def fly(avoider: VpcAvoider) -> tuple[object, float]:
         t, out = _engage(avoider, 80.0, 21.0)
@@ -498,15 +534,16 @@ def test_a_feature_drifting_out_of_view_is_let_pass_not_chased():
 
 @pytest.mark.parametrize(
     ("limited", "gamma_deg", "flies_on"),
-    [(True, 20.0, True), (False, 20.0, False)],
+    # 35°: at the view's edge, the view is given up at once — and still flown on after
+    [(True, 20.0, True), (True, 35.0, True), (False, 20.0, False)],
 )
 def test_after_a_stop_in_a_limited_view_resume_flies_on_before_turning_back(
     limited, gamma_deg, flies_on
 ):
-    """A stop with a forward camera: the object may still be ahead and closing, so RESUME
-    holds the heading and altitude of the stop until re-armed (no yaw rate, no climb or
-    descent); under full coverage RESUME returns to the course held before, as in the
-    paper."""
+    """A stop with a forward camera (its view kept or given up): the object may still be
+    ahead and closing, so RESUME holds the heading and altitude of the stop until re-armed
+    (no yaw rate, no climb or descent); under full coverage RESUME returns to the course
+    held before, as in the paper."""
     avoidance = {"max_avoid_time_s": 0.5, "rearm_delay_s": 2.0}
     if limited:
         avoider = _forward_view_avoider(**avoidance)
@@ -579,7 +616,8 @@ def test_a_view_that_leaves_no_escape_is_given_up_for_the_escape():
     _, out = _engage(avoider, 120.0, -36.0)
     assert avoider.counters.view_given_up == 1
     assert math.degrees(out.reference[4]) == pytest.approx(-110.0)  # the paper's, not −37°
-    assert math.degrees(out.reference[3]) == pytest.approx(105.0)  # σ₀ − 15°, not 110°
+    # at the view's edge: 30° + 30° further from the horizon than σ₀ (the cap, 60°)
+    assert math.degrees(out.reference[3]) == pytest.approx(150.0)
     inside = _forward_view_avoider()
     _, out = _engage(inside, 80.0, 5.0)
     assert inside.counters.view_given_up == 0

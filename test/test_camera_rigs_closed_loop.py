@@ -71,6 +71,8 @@ def test_a_forward_camera_keeps_the_object_in_view_while_avoiding_and_resumes():
         ("forward_camera", "head_on", 20),  # 2.5× the aircraft's speed, was 0.40 m
         ("forward_camera", "head_on", 68),  # 2.5×, was 0.19 m
         ("forward_camera", "oblique", 117),
+        ("forward_camera", "crossing_left", 241),  # in view 1.7 s before the sphere, 0.48 m
+        ("forward_camera", "climbing", 336),  # in view 1.7 s before the sphere, 0.47 m
         ("fisheye_rig", "crossing_left", 3),
         ("fisheye_rig", "overtaking", 5),
         ("fisheye_rig", "descending", 7),

@@ -149,6 +149,20 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         0.0,
         PI / 2,
     ),
+    "avoidance.limited_view_sigma_margin": (
+        "rad",
+        "an object first seen at the edge of a view limited in azimuth: σ* takes it at least "
+        "this much further from the horizon than its first σ (a vertical escape)",
+        0.0,
+        PI / 2,
+    ),
+    "avoidance.edge_entry_depth": (
+        "rad",
+        "first seen less than this inside a limited view's edge (or beyond it): just come in "
+        "from the side (limited_view_sigma_margin applies)",
+        0.0,
+        PI / 2,
+    ),
     "avoidance.max_sigma_ref_offset": (
         "rad",
         "largest offset of σ* from the horizon (π/2) chosen that way",

@@ -251,10 +251,18 @@ class VpcAvoider:
         return feature.time_s - self._window[0][0] >= self.settings.avoidance.engage_window_s
 
     def _engage(self, state: AircraftState, feature: FeatureMeasurement) -> None:
-        sigma_ref, gamma_ref = choose_references(self.settings.avoidance, self._window, feature)
+        self._view = box_for(self._coverage, feature.sigma, feature.gamma)
+        a = self.settings.avoidance
+        # Just come in at the side of a limited view: possibly late and close (see
+        # limited_view_sigma_margin); the box holds the feature to within its margin.
+        edge_entry = (
+            self._view is not None
+            and not self._view.full_circle
+            and self._view.depth(feature.sigma, feature.gamma) < a.edge_entry_depth
+        )
+        sigma_ref, gamma_ref = choose_references(a, self._window, feature, limited_view=edge_entry)
         self._free_reference = (sigma_ref, gamma_ref)  # s* before the view's bounds
         self._abandoned_view = None
-        self._view = box_for(self._coverage, feature.sigma, feature.gamma)
         if self._view is not None:  # s* inside the rig's view: never lose it by design ...
             in_view = self._view.clip(sigma_ref, gamma_ref)
             if (
@@ -499,10 +507,13 @@ class VpcAvoider:
         # engagement ends (J_OPT ≤ ε holds it near a constant bearing inside the view):
         # turning and descending straight back to the old course would fly at it again.
         # RESUME then flies on at the present heading and altitude until re-armed; CRUISE
-        # returns to the old course after that.
+        # returns to the old course after that. So also after the view was given up: the
+        # object left it on a collision course and may still be near.
+        abandoned = self._abandoned_view
+        limited = self._limited_view() or (abandoned is not None and not abandoned.full_circle)
         self._resume_target = (
             FlightCondition(state.yaw, float(state.position_ned[2]), self.hold.forward_speed)
-            if self._limited_view() and self.hold is not None
+            if limited and self.hold is not None
             else None
         )
         if self._view is not None:

@@ -16,7 +16,9 @@ Pure functions of the avoidance settings, the detections collected before engagi
 * magnitudes that never turn the aircraft towards the object: |γ*| ≥ |γ₀| +
   ``turn_away_margin`` (≤ ``max_gamma_ref``), |σ* − π/2| ≥ |σ₀ − π/2| −
   ``sigma_toward_allowance`` (≤ ``max_sigma_ref_offset``), and at least
-  ``aft_sigma_ref_offset`` for an object first seen aft of the beam.
+  ``aft_sigma_ref_offset`` for an object first seen aft of the beam; for one first seen at
+  the edge of a view limited in azimuth (``limited_view``) |σ* − π/2| ≥ |σ₀ − π/2| +
+  ``limited_view_sigma_margin`` instead (a vertical escape away from the object).
 """
 
 from __future__ import annotations
@@ -45,13 +47,19 @@ def significant_slope(times: ArrayLike, values: ArrayLike) -> tuple[float, bool]
 
 
 def choose_references(
-    settings: AvoidanceSettings, window: Sequence[WindowSample], feature: FeatureMeasurement
+    settings: AvoidanceSettings,
+    window: Sequence[WindowSample],
+    feature: FeatureMeasurement,
+    *,
+    limited_view: bool = False,
 ) -> tuple[float, float]:
-    """(σ*, γ*) for an engagement on ``feature`` after the detections ``window``."""
+    """(σ*, γ*) for an engagement on ``feature`` after the detections ``window``;
+    ``limited_view``: first seen at the edge of a view limited in azimuth (a forward
+    camera's side), see :func:`sigma_ref_offset`."""
     if settings.reference_mode == "fixed":
         return settings.sigma_ref, settings.gamma_ref
     sigma_mean, gamma_mean = window_means(window, feature)
-    offset = sigma_ref_offset(settings, feature)
+    offset = sigma_ref_offset(settings, feature, limited_view=limited_view)
     below = sigma_mean <= math.pi / 2 + settings.side_deadband
     sigma_ref = math.pi / 2 - offset if below else math.pi / 2 + offset
     side = lateral_side(settings, window, feature, gamma_mean)
@@ -115,11 +123,21 @@ def gamma_ref_magnitude(settings: AvoidanceSettings, feature: FeatureMeasurement
     return min(max(abs(settings.gamma_ref), wanted), settings.max_gamma_ref)
 
 
-def sigma_ref_offset(settings: AvoidanceSettings, feature: FeatureMeasurement) -> float:
+def sigma_ref_offset(
+    settings: AvoidanceSettings, feature: FeatureMeasurement, *, limited_view: bool = False
+) -> float:
     """|σ* − π/2|: the configured one, or nearly the object's own when it is further off the
     horizon: bringing it more than ``sigma_toward_allowance`` towards the horizon would
-    climb or descend towards it."""
-    wanted = abs(math.pi / 2 - feature.sigma) - settings.sigma_toward_allowance
+    climb or descend towards it. For an object first seen at the edge of a limited view,
+    ``limited_view_sigma_margin`` *beyond* the object's own: it has just come in from the
+    side, often late and close, where the allowance would fly towards its altitude
+    (forward camera, 2000 encounters: 20 → 5 avoidable violations with the stop's fly-on
+    after a view given up)."""
+    own = abs(math.pi / 2 - feature.sigma)
+    if limited_view:
+        wanted = own + settings.limited_view_sigma_margin
+    else:
+        wanted = own - settings.sigma_toward_allowance
     least = abs(math.pi / 2 - settings.sigma_ref)
     if abs(wrap_scalar(feature.gamma)) > math.pi / 2:
         # Aft of the beam (overtaking): the object cannot be out-turned; the vertical escape

@@ -206,6 +206,13 @@ class AvoidanceSettings:
     max_sigma_ref_offset: float = math.radians(60.0)
     # An object first seen aft of the beam cannot be out-turned: at least this |σ* − π/2|.
     aft_sigma_ref_offset: float = math.radians(30.0)
+    # An object first seen at the edge of a view limited in azimuth (a forward camera) —
+    # less than edge_entry_depth inside it, or beyond its margin — has just come in from the
+    # side, often late and close, and the turn cannot out-run it: |σ* − π/2| is then at
+    # least |σ₀ − π/2| plus this margin — the vertical escape, away from the object's side
+    # of the horizon, instead of the allowance towards it.
+    limited_view_sigma_margin: float = math.radians(30.0)
+    edge_entry_depth: float = math.radians(5.0)
     # While avoiding, a line of sight turning slower than constant_bearing_rate (rad/s) over
     # constant_bearing_window_s, measured from constant_bearing_settle_s after engaging, is
     # a collision course: γ* changes side (once). J_OPT ≤ ε stops only after that verdict.
@@ -307,6 +314,18 @@ class AvoidanceSettings:
             "avoidance.sigma_toward_allowance",
             "[0, π/2] rad",
             self.sigma_toward_allowance,
+        )
+        _require(
+            0 <= self.edge_entry_depth <= math.pi / 2,
+            "avoidance.edge_entry_depth",
+            "[0, π/2] rad",
+            self.edge_entry_depth,
+        )
+        _require(
+            0 <= self.limited_view_sigma_margin <= math.pi / 2,
+            "avoidance.limited_view_sigma_margin",
+            "[0, π/2] rad",
+            self.limited_view_sigma_margin,
         )
         _require(
             abs(math.pi / 2 - self.sigma_ref) <= self.max_sigma_ref_offset < math.pi / 2,
