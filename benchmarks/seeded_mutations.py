@@ -48,6 +48,20 @@ MUTATIONS = [
         ("test/test_avoider.py",),
     ),
     Mutation(
+        "edge_entry_sigma_margin_towards_the_object",
+        f"{PKG}/core/vpc/reference_choice.py",
+        "        wanted = own + settings.limited_view_sigma_margin",
+        "        wanted = own - settings.sigma_toward_allowance",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "resume_after_a_view_given_up_turns_straight_back",
+        f"{PKG}/core/vpc/avoider.py",
+        "limited = self._limited_view() or (abandoned is not None and not abandoned.full_circle)",
+        "limited = self._limited_view()",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
         "pole_bounds_not_widened",
         f"{PKG}/core/vpc/avoider.py",
         "        sigma_bounds = (min(low, sigma - slack), max(high, sigma + slack))",
