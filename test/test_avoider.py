@@ -462,7 +462,7 @@ def _forward_view_avoider(**avoidance) -> VpcAvoider:
 
 
 @pytest.mark.parametrize(
-    ("sigma_deg", "limited", "sigma_ref_deg"),
+    ("sigma_deg", "edge_entry", "sigma_ref_deg"),
     [
         (81.0, False, 80.0),  # full view: the paper's 10° (9° − 15° allowance is less)
         (81.0, True, 51.0),  # at a limited view's edge: 9° + 30° below the horizon
@@ -472,7 +472,7 @@ def _forward_view_avoider(**avoidance) -> VpcAvoider:
     ],
 )
 def test_a_limited_view_takes_sigma_star_away_from_the_objects_altitude(
-    sigma_deg, limited, sigma_ref_deg
+    sigma_deg, edge_entry, sigma_ref_deg
 ):
     """|σ* − 90°| = |σ₀ − 90°| + 30° for an object at a limited view's edge, written out:
     the vertical escape away from the object (a forward camera sees it late and close)."""
@@ -480,7 +480,7 @@ def test_a_limited_view_takes_sigma_star_away_from_the_objects_altitude(
 
     settings = VpcSettings().with_overrides(avoidance={"side_selection": "position"})
     feature = _feature(0.0, sigma_deg, 20.0)
-    sigma_ref, _ = choose_references(settings.avoidance, [], feature, limited_view=limited)
+    sigma_ref, _ = choose_references(settings.avoidance, [], feature, edge_entry=edge_entry)
     assert math.degrees(sigma_ref) == pytest.approx(sigma_ref_deg)
 
 

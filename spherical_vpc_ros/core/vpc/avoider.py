@@ -260,7 +260,7 @@ class VpcAvoider:
             and not self._view.full_circle
             and self._view.depth(feature.sigma, feature.gamma) < a.edge_entry_depth
         )
-        sigma_ref, gamma_ref = choose_references(a, self._window, feature, limited_view=edge_entry)
+        sigma_ref, gamma_ref = choose_references(a, self._window, feature, edge_entry=edge_entry)
         self._free_reference = (sigma_ref, gamma_ref)  # s* before the view's bounds
         self._abandoned_view = None
         if self._view is not None:  # s* inside the rig's view: never lose it by design ...

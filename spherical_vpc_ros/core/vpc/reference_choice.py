@@ -17,7 +17,7 @@ Pure functions of the avoidance settings, the detections collected before engagi
   ``turn_away_margin`` (≤ ``max_gamma_ref``), |σ* − π/2| ≥ |σ₀ − π/2| −
   ``sigma_toward_allowance`` (≤ ``max_sigma_ref_offset``), and at least
   ``aft_sigma_ref_offset`` for an object first seen aft of the beam; for one first seen at
-  the edge of a view limited in azimuth (``limited_view``) |σ* − π/2| ≥ |σ₀ − π/2| +
+  the edge of a view limited in azimuth (``edge_entry``) |σ* − π/2| ≥ |σ₀ − π/2| +
   ``limited_view_sigma_margin`` instead (a vertical escape away from the object).
 """
 
@@ -51,15 +51,15 @@ def choose_references(
     window: Sequence[WindowSample],
     feature: FeatureMeasurement,
     *,
-    limited_view: bool = False,
+    edge_entry: bool = False,
 ) -> tuple[float, float]:
     """(σ*, γ*) for an engagement on ``feature`` after the detections ``window``;
-    ``limited_view``: first seen at the edge of a view limited in azimuth (a forward
+    ``edge_entry``: first seen at the edge of a view limited in azimuth (a forward
     camera's side), see :func:`sigma_ref_offset`."""
     if settings.reference_mode == "fixed":
         return settings.sigma_ref, settings.gamma_ref
     sigma_mean, gamma_mean = window_means(window, feature)
-    offset = sigma_ref_offset(settings, feature, limited_view=limited_view)
+    offset = sigma_ref_offset(settings, feature, edge_entry=edge_entry)
     below = sigma_mean <= math.pi / 2 + settings.side_deadband
     sigma_ref = math.pi / 2 - offset if below else math.pi / 2 + offset
     side = lateral_side(settings, window, feature, gamma_mean)
@@ -124,7 +124,7 @@ def gamma_ref_magnitude(settings: AvoidanceSettings, feature: FeatureMeasurement
 
 
 def sigma_ref_offset(
-    settings: AvoidanceSettings, feature: FeatureMeasurement, *, limited_view: bool = False
+    settings: AvoidanceSettings, feature: FeatureMeasurement, *, edge_entry: bool = False
 ) -> float:
     """|σ* − π/2|: the configured one, or nearly the object's own when it is further off the
     horizon: bringing it more than ``sigma_toward_allowance`` towards the horizon would
@@ -134,7 +134,7 @@ def sigma_ref_offset(
     (forward camera, 2000 encounters: 20 → 5 avoidable violations with the stop's fly-on
     after a view given up)."""
     own = abs(math.pi / 2 - feature.sigma)
-    if limited_view:
+    if edge_entry:
         wanted = own + settings.limited_view_sigma_margin
     else:
         wanted = own - settings.sigma_toward_allowance
