@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import difflib
 import importlib
+import time
 from collections.abc import Callable, Mapping, MutableMapping, Sequence
 from typing import Any
 
@@ -143,16 +144,28 @@ def spin_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None =
         if len(nodes) < len(factories):  # a configuration refused at start: say why
             rclpy.logging.get_logger("spherical_vpc_ros").fatal(f"cannot start: {error}")
             code = 1
-        elif rclpy.ok():
+        elif not _shutting_down():
             raise
-        # Otherwise SIGINT had already shut the context down while the executor was taking
-        # a message (rclpy raises from the half-torn-down subscription): a clean stop.
+        # Otherwise SIGINT was shutting the context down while the executor was taking a
+        # message (rclpy raises from the half-torn-down subscription — a RuntimeError from
+        # take_message, seen with the context still ok for a moment): a clean stop.
     finally:
         for node in nodes:
             node.destroy_node()
         executor.shutdown(timeout_sec=0.0)
         rclpy.try_shutdown()
     return code
+
+
+def _shutting_down(within_s: float = 1.0) -> bool:
+    """Does the default context shut down within ``within_s``? (SIGINT's shutdown runs
+    while the executor's take fails: ``rclpy.ok()`` can still be true at that moment.)"""
+    deadline = time.monotonic() + within_s
+    while rclpy.ok():
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.01)
+    return True
 
 
 #: Parameters every rclpy node has without declaring them.
