@@ -57,8 +57,8 @@ MUTATIONS = [
     Mutation(
         "resume_after_a_view_given_up_turns_straight_back",
         f"{PKG}/core/vpc/avoider.py",
-        "limited = self._limited_view() or (abandoned is not None and not abandoned.full_circle)",
-        "limited = self._limited_view()",
+        "limited = _limited(self._view) or _limited(self._abandoned_view)",
+        "limited = _limited(self._view)",
         ("test/test_avoider.py",),
     ),
     Mutation(

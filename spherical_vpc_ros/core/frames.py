@@ -92,7 +92,7 @@ def rotation_ned_frd_from_enu_flu(quaternion_xyzw: ArrayLike) -> Rotation3:
 
 # The frame changes as quaternions (x, y, z, w): ENU ↔ NED is the half turn about the
 # bisector of x and y, FLU ↔ FRD the half turn about x. Written out, the conversions below
-# cost ≈ 3 µs instead of scipy's ≈ 60–120 µs (they run on every state and path message).
+# cost 6–10 µs instead of scipy's 60–120 µs (they run on every state and path message).
 _HALF = math.sqrt(0.5)
 _Q_ENU_NED = (_HALF, _HALF, 0.0, 0.0)
 _Q_FRD_FLU = (1.0, 0.0, 0.0, 0.0)

@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import TypeGuard
 
 import numpy as np
 
@@ -57,6 +58,11 @@ VIEW_SLACK = math.radians(3.0)
 #: Inside a limited view, s* must move the object at least this far away from the nose or
 #: the horizon (rad); a view that allows less (the object already at its edge) is given up.
 MIN_VIEW_ESCAPE = math.radians(15.0)
+
+
+def _limited(view: CoverageBox | None) -> TypeGuard[CoverageBox]:
+    """Is ``view`` a view limited in azimuth (e.g. a forward camera's)? None: no view."""
+    return view is not None and not view.full_circle
 
 
 def _turns_away(feature: FeatureMeasurement, reference: tuple[float, float]) -> bool:
@@ -256,8 +262,7 @@ class VpcAvoider:
         # Just come in at the side of a limited view: possibly late and close (see
         # limited_view_sigma_margin); the box holds the feature to within its margin.
         edge_entry = (
-            self._view is not None
-            and not self._view.full_circle
+            _limited(self._view)
             and self._view.depth(feature.sigma, feature.gamma) < a.edge_entry_depth
         )
         sigma_ref, gamma_ref = choose_references(a, self._window, feature, edge_entry=edge_entry)
@@ -415,7 +420,7 @@ class VpcAvoider:
 
     def _limited_view(self) -> bool:
         """Does this engagement fly in a view limited in azimuth (e.g. a forward camera)?"""
-        return self._view is not None and not self._view.full_circle
+        return _limited(self._view)
 
     def _lost_target(self, state: AircraftState, events: list[str]) -> FlightCondition:
         """What HOLD flies. A feature lost inside the view (missed detections): stop, hold
@@ -509,8 +514,7 @@ class VpcAvoider:
         # RESUME then flies on at the present heading and altitude until re-armed; CRUISE
         # returns to the old course after that. So also after the view was given up: the
         # object left it on a collision course and may still be near.
-        abandoned = self._abandoned_view
-        limited = self._limited_view() or (abandoned is not None and not abandoned.full_circle)
+        limited = _limited(self._view) or _limited(self._abandoned_view)
         self._resume_target = (
             FlightCondition(state.yaw, float(state.position_ned[2]), self.hold.forward_speed)
             if limited and self.hold is not None

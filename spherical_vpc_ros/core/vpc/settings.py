@@ -309,24 +309,9 @@ class AvoidanceSettings:
             "[0, π/4] rad",
             self.side_deadband,
         )
-        _require(
-            0 <= self.sigma_toward_allowance <= math.pi / 2,
-            "avoidance.sigma_toward_allowance",
-            "[0, π/2] rad",
-            self.sigma_toward_allowance,
-        )
-        _require(
-            0 <= self.edge_entry_depth <= math.pi / 2,
-            "avoidance.edge_entry_depth",
-            "[0, π/2] rad",
-            self.edge_entry_depth,
-        )
-        _require(
-            0 <= self.limited_view_sigma_margin <= math.pi / 2,
-            "avoidance.limited_view_sigma_margin",
-            "[0, π/2] rad",
-            self.limited_view_sigma_margin,
-        )
+        for name in ("sigma_toward_allowance", "edge_entry_depth", "limited_view_sigma_margin"):
+            value = getattr(self, name)
+            _require(0 <= value <= math.pi / 2, f"avoidance.{name}", "[0, π/2] rad", value)
         _require(
             abs(math.pi / 2 - self.sigma_ref) <= self.max_sigma_ref_offset < math.pi / 2,
             "avoidance.max_sigma_ref_offset",
