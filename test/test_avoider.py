@@ -639,3 +639,45 @@ def test_the_view_bound_holds_a_feature_pushed_towards_the_edge():
         worst = max(worst, float(np.max(np.abs(out.solve.states[1:, 4]))))
         t += 0.04
     assert math.degrees(worst) <= 30.0 + 1e-6
+
+
+@pytest.mark.parametrize(
+    ("gamma0_deg", "on_s_star_deg", "stops"),
+    [
+        (60.0, (80.0, 110.0), True),  # forward of the beam: the paper's stop
+        (-150.0, (60.0, -150.0), False),  # aft of it: an object overtaking
+    ],
+)
+def test_an_object_first_seen_aft_is_not_let_go_on_j_opt_below_epsilon(
+    gamma0_deg, on_s_star_deg, stops
+):
+    """J_OPT ≤ ε with the line of sight turning is the paper's stop; but an object first
+    seen aft of the beam on a collision course is faster than the aircraft, and held at s*
+    it can still close (fisheye campaign: both J_OPT stops of 500 overtaking encounters
+    were met after it, 0.47 and 0.20 m). It ends on the time bound, and RESUME flies on."""
+    settings = VpcSettings().with_overrides(
+        avoidance={
+            "engage_window_s": 0.0,
+            "side_selection": "position",
+            "stop_threshold": 5.0,
+            "max_avoid_time_s": 8.0,
+        }
+    )
+    avoider = VpcAvoider(settings)
+    avoider.step(_state(0.0), _feature(0.0, 80.0, gamma0_deg))
+    assert avoider.mode is Mode.AVOID and avoider.last_output.cost > 5.0
+    assert [round(math.degrees(r)) for r in avoider.reference[3:5]] == list(on_s_star_deg)
+    events, t = [], 0.04
+    while t < 7.9 and avoider.mode is Mode.AVOID:  # the line of sight turns at 0.08 rad/s
+        state = AircraftState(time_s=t, position_ned=np.array([0.0, 0.0, -1.4]), yaw=0.08 * t)
+        events += avoider.step(state, _feature(t, *on_s_star_deg)).events
+        t += 0.04
+    assert avoider.last_output.cost <= 5.0 or not stops
+    assert ("stopped" in events) is stops
+    if not stops:
+        assert avoider.mode is Mode.AVOID
+        state = AircraftState(time_s=8.1, position_ned=np.array([0.0, 0.0, -1.4]), yaw=0.648)
+        out = avoider.step(state, _feature(8.1, *on_s_star_deg))
+        assert "stopped_timeout" in out.events and out.mode is Mode.RESUME
+        # flies on at the stop's heading and altitude (not back to yaw 0 and 1.0 m)
+        assert abs(out.yaw_rate_cmd) < 1e-9 and abs(out.v_down_ref) < 1e-9

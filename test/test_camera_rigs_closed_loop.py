@@ -75,6 +75,8 @@ def test_a_forward_camera_keeps_the_object_in_view_while_avoiding_and_resumes():
         ("forward_camera", "climbing", 336),  # in view 1.7 s before the sphere, 0.47 m
         ("fisheye_rig", "crossing_left", 3),
         ("fisheye_rig", "overtaking", 5),
+        ("fisheye_rig", "overtaking", 136),  # 1.3×, J_OPT ≤ ε stop while closing: 0.47 m
+        ("fisheye_rig", "overtaking", 180),  # 1.5×, the same: 0.20 m
         ("fisheye_rig", "descending", 7),
     ],
 )

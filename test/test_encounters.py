@@ -133,3 +133,16 @@ def test_encounters_detected_too_late_are_drawn_as_unavoidable():
             assert params["unavoidable"] is True
     _, params = draw_encounter(MODEL, "head_on", 0)
     assert params["unavoidable"] is False
+
+
+def test_a_campaign_encounter_is_flown_to_its_end_not_4_s_past_resume():
+    """The scenario default ends a run 4 s after RESUME; a campaign must see the rest (an
+    object still closing on the return to the old course: two overtaking violations of a
+    fisheye campaign were met 6 s after the stop, and one was not counted)."""
+    from spherical_vpc_ros.sim.closed_loop import run_scenario
+
+    scenario, _ = draw_encounter(MODEL, "static", 0)
+    result = run_scenario(scenario)
+    resumed_at = result.metrics["stop_time_s"]
+    assert resumed_at is not None and resumed_at + 4.0 < scenario.duration_s - 1.0
+    assert result.series["t"][-1] == pytest.approx(scenario.duration_s, abs=0.05)

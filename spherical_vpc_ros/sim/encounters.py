@@ -276,6 +276,9 @@ def draw_encounter(
         name=f"{class_name}_{seed}",
         seed=seed,
         duration_s=model.duration_s,
+        # The whole duration: a run ended 4 s after RESUME (the scenario default) would not
+        # see an object still closing then — on the return to the old course, or after.
+        stop_after_resume_s=None,
         aircraft=AircraftInit(_triple(start), float(heading), v_a),
         object=replace(
             ObjectSpec(),

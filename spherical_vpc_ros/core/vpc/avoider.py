@@ -150,6 +150,7 @@ class VpcAvoider:
         # What RESUME flies (None: the course held before the encounter).
         self._resume_target: FlightCondition | None = None
         self._mirrored = False  # γ* put on the other side of an object closing from behind
+        self._first_seen_aft = False  # this engagement's object was aft of the beam
         self._free_reference = (0.0, 0.0)  # (σ*, γ*) as chosen, before a view's bounds
         self._abandoned_view: CoverageBox | None = None  # the view this engagement let go
         self._armed = False
@@ -286,6 +287,7 @@ class VpcAvoider:
         # switch the constant-bearing watch would make (it takes longer to show, the turn
         # going through the tail): the watch must not switch it back.
         gamma0 = wrap_scalar(feature.gamma)
+        self._first_seen_aft = abs(gamma0) > math.pi / 2
         self._mirrored = (
             abs(gamma0) > self.settings.avoidance.mirror_aft_bearing and gamma0 * gamma_ref < 0
         )
@@ -349,6 +351,7 @@ class VpcAvoider:
             and elapsed >= a.min_avoid_time_s
             and result.cost <= a.stop_threshold
             and self._side_judged  # J_OPT ≤ ε on a constant bearing is no escape
+            and not self._first_seen_aft  # nor held at s* by an object overtaking
         ):
             return self._stop(state, events, "stopped", result)
         v_down_next = float(result.states[1, 1]) if len(result.states) > 1 else state.v_down
@@ -508,16 +511,19 @@ class VpcAvoider:
         result: SolveResult | None = None,
     ) -> AvoiderOutput:
         events.append(event)
-        # With a view limited in azimuth the object may still be ahead and closing when the
-        # engagement ends (J_OPT ≤ ε holds it near a constant bearing inside the view):
-        # turning and descending straight back to the old course would fly at it again.
-        # RESUME then flies on at the present heading and altitude until re-armed; CRUISE
-        # returns to the old course after that. So also after the view was given up: the
-        # object left it on a collision course and may still be near.
-        limited = _limited(self._view) or _limited(self._abandoned_view)
+        # The object may still be closing when the engagement ends: with a view limited in
+        # azimuth, J_OPT ≤ ε holds it near a constant bearing inside the view (also after
+        # the view was given up: it left on a collision course); an object first seen aft
+        # of the beam is faster than the aircraft and may still be overtaking it. Turning
+        # and climbing or descending straight back to the old course would fly at it
+        # again: RESUME then flies on at the present heading and altitude until re-armed,
+        # and CRUISE returns to the old course after that.
+        still_closing = (
+            _limited(self._view) or _limited(self._abandoned_view) or self._first_seen_aft
+        )
         self._resume_target = (
             FlightCondition(state.yaw, float(state.position_ned[2]), self.hold.forward_speed)
-            if limited and self.hold is not None
+            if still_closing and self.hold is not None
             else None
         )
         if self._view is not None:
