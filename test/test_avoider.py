@@ -530,6 +530,8 @@ def test_a_feature_drifting_out_of_view_is_let_pass_not_chased():
     hold = [o for o in lost if o.mode is Mode.HOLD]
     assert any("lost_at_view_edge" in o.events for o in lost)
     assert hold and all(o.forward_speed_ref == pytest.approx(0.2) for o in hold)
+    # ... turning away from it (left: it was on the right) to put it at 110°
+    assert all(o.yaw_rate_cmd < -0.1 for o in hold[:5])
 
 
 @pytest.mark.parametrize(
@@ -541,9 +543,10 @@ def test_after_a_stop_in_a_limited_view_resume_flies_on_before_turning_back(
     limited, gamma_deg, flies_on
 ):
     """A stop with a forward camera (its view kept or given up): the object may still be
-    ahead and closing, so RESUME holds the heading and altitude of the stop until re-armed
-    (no yaw rate, no climb or descent); under full coverage RESUME returns to the course
-    held before, as in the paper."""
+    ahead and closing, so RESUME holds the altitude of the stop until re-armed, on the
+    heading that puts the object's last bearing at |γ_ref| = 110°, turning away from it
+    (flying on with it at γ passes it at only r·sin γ); under full coverage RESUME returns
+    to the course held before, as in the paper."""
     avoidance = {"max_avoid_time_s": 0.5, "rearm_delay_s": 2.0}
     if limited:
         avoider = _forward_view_avoider(**avoidance)
@@ -564,8 +567,13 @@ def test_after_a_stop_in_a_limited_view_resume_flies_on_before_turning_back(
         for k in range(1, 10)
     ]
     assert all(o.mode is Mode.RESUME for o in resume)
-    if flies_on:  # on at yaw 0.5 rad and 1.6 m
-        assert all(abs(o.yaw_rate_cmd) < 1e-9 and abs(o.v_down_ref) < 1e-9 for o in resume)
+    if flies_on:  # at 1.6 m, turning left: the object (right, at γ) goes to 110°
+        assert all(o.yaw_rate_cmd < -0.1 and abs(o.v_down_ref) < 1e-9 for o in resume)
+        away = 0.5 - math.radians(110.0 - gamma_deg)
+        there = avoider.step(
+            dataclasses.replace(turned, time_s=turned.time_s + 0.4, yaw=away), None
+        )
+        assert there.mode is Mode.RESUME and abs(there.yaw_rate_cmd) < 0.02
     else:  # back towards yaw 0 and 1.0 m: turn left, descend
         assert all(o.yaw_rate_cmd < -0.1 and o.v_down_ref > 0.1 for o in resume)
 

@@ -435,12 +435,25 @@ class VpcAvoider:
         if view is not None and last is not None and view.depth(*last) < VIEW_EDGE:
             events.append("lost_at_view_edge")
             speed = self.settings.model.forward_speed_mps
-            return FlightCondition(state.yaw, float(state.position_ned[2]), speed)
+            return FlightCondition(self._away_heading(state), float(state.position_ned[2]), speed)
         return FlightCondition(
             self.reference[0] if self.reference is not None else state.yaw,
             self.hold.down if self.hold else 0.0,
             0.0,
         )
+
+    def _away_heading(self, state: AircraftState) -> float:
+        """The heading that puts the object's last bearing |γ_ref| (110°) off the nose,
+        turning away from it; the present heading if it is already further aft. Flying on
+        with the object still inside a forward view (at γ* ≈ 37°) passes it at only
+        r·sin γ, and J_OPT ≤ ε or a loss at the view's edge comes at ranges the camera
+        cannot tell."""
+        if self._predicted is None:
+            return state.yaw
+        gamma = wrap_scalar(float(self._predicted[1]))
+        side = gamma if abs(gamma) > 1e-3 or self.reference is None else self.reference[4]
+        turn = max(0.0, abs(self.settings.avoidance.gamma_ref) - abs(gamma))
+        return wrap_scalar(state.yaw - math.copysign(turn, side))
 
     def _reported_reference(self) -> np.ndarray:
         """s* as reported (γ* wrapped to (−π, π], whatever arc it is flown on)."""
@@ -516,13 +529,16 @@ class VpcAvoider:
         # the view was given up: it left on a collision course); an object first seen aft
         # of the beam is faster than the aircraft and may still be overtaking it. Turning
         # and climbing or descending straight back to the old course would fly at it
-        # again: RESUME then flies on at the present heading and altitude until re-armed,
-        # and CRUISE returns to the old course after that.
+        # again: RESUME then flies on at the present altitude until re-armed, on a heading
+        # that puts the object's last bearing abeam or aft (see _away_heading), and CRUISE
+        # returns to the old course after that.
         still_closing = (
             _limited(self._view) or _limited(self._abandoned_view) or self._first_seen_aft
         )
         self._resume_target = (
-            FlightCondition(state.yaw, float(state.position_ned[2]), self.hold.forward_speed)
+            FlightCondition(
+                self._away_heading(state), float(state.position_ned[2]), self.hold.forward_speed
+            )
             if still_closing and self.hold is not None
             else None
         )
