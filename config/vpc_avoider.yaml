@@ -70,6 +70,8 @@ vpc_avoider:
       constant_bearing_settle_s: 2.0
       # move γ* to the other side once on a constant bearing
       switch_side_on_constant_bearing: true
+      # a view limited in azimuth switches sides on a constant bearing (across the nose) only for an object first seen at least this far off the nose; nearer, it gives the view up [rad] (range 0 … 1.5708)
+      limited_view_switch_bearing: 0.436332313
       # ε: stop when J_OPT ≤ ε after engaging (range 1e-09 … 1e+06)
       stop_threshold: 0.6
       # no stop before this long in AVOID [s] (range 0 … 10000)

@@ -259,13 +259,17 @@ def test_references_never_turn_the_aircraft_towards_the_object(
 
 
 def _avoid_with_world_bearing(
-    avoider: VpcAvoider, yaw_rate: float, until: float, gamma_deg: float = -60.0
+    avoider: VpcAvoider,
+    yaw_rate: float,
+    until: float,
+    gamma_deg: float = -60.0,
+    sigma_deg: float = 80.0,
 ) -> list[tuple[float, str]]:
     """Avoid with the object's *world* bearing turning at ``yaw_rate`` (the aircraft yaws at
     that rate and sees the object at a fixed γ): 0 is a constant bearing."""
     t, events = 0.0, []
     while t < until:
-        out = avoider.step(_state(t, yaw=yaw_rate * t), _feature(t, 80.0, gamma_deg))
+        out = avoider.step(_state(t, yaw=yaw_rate * t), _feature(t, sigma_deg, gamma_deg))
         events += [(round(t, 2), e) for e in out.events]
         t += 0.04
     return events
@@ -576,6 +580,29 @@ def test_after_a_stop_in_a_limited_view_resume_flies_on_before_turning_back(
         assert there.mode is Mode.RESUME and abs(there.yaw_rate_cmd) < 0.02
     else:  # back towards yaw 0 and 1.0 m: turn left, descend
         assert all(o.yaw_rate_cmd < -0.1 and o.v_down_ref > 0.1 for o in resume)
+
+
+def test_a_crosser_on_a_constant_bearing_in_a_forward_view_is_passed_behind():
+    """First seen 35° off the nose (come in from the side) and held there on a constant
+    world bearing: the switch across the nose is made inside the view (γ* −37° → +37°,
+    turning towards where it comes from), the view kept; a constant bearing first seen
+    near the nose gives the view up instead (next test)."""
+    avoider = _forward_view_avoider(engage_window_s=0.4)
+    names, gamma_refs = [], []
+    for k in range(150):  # 6 s at a constant bearing (the aircraft does not yaw)
+        out = avoider.step(_state(0.04 * k), _feature(0.04 * k, 92.0, -35.0))
+        names += out.events
+        if out.reference is not None:
+            gamma_refs.append(round(math.degrees(out.reference[4]), 3))
+    assert gamma_refs[0] == pytest.approx(-37.0)  # kept on its side first
+    assert names.count("side_switched") == 1 and "view_given_up" not in names
+    assert avoider.counters.view_given_up == 0 and avoider.counters.side_switches == 1
+    assert math.degrees(avoider.reference[4]) == pytest.approx(37.0)
+    # the bound: from 25° (limited_view_switch_bearing) off the nose, not nearer
+    nearer = _forward_view_avoider(engage_window_s=0.4, limited_view_switch_bearing_deg=36.0)
+    events = _avoid_with_world_bearing(nearer, 0.0, 6.0, gamma_deg=-35.0, sigma_deg=92.0)
+    names = [e for _, e in events]
+    assert "view_given_up" in names and "side_switched" not in names
 
 
 def test_a_constant_bearing_inside_a_forward_view_gives_the_view_up():

@@ -156,6 +156,14 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         0.0,
         PI / 2,
     ),
+    "avoidance.limited_view_switch_bearing": (
+        "rad",
+        "a view limited in azimuth switches sides on a constant bearing (across the nose) "
+        "only for an object first seen at least this far off the nose; nearer, it gives "
+        "the view up",
+        0.0,
+        PI / 2,
+    ),
     "avoidance.edge_entry_depth": (
         "rad",
         "first seen less than this inside a limited view's edge (or beyond it): just come in "

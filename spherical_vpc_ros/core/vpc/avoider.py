@@ -151,6 +151,7 @@ class VpcAvoider:
         self._resume_target: FlightCondition | None = None
         self._mirrored = False  # γ* put on the other side of an object closing from behind
         self._first_seen_aft = False  # this engagement's object was aft of the beam
+        self._first_bearing = 0.0  # |γ₀| of this engagement's object (rad)
         self._free_reference = (0.0, 0.0)  # (σ*, γ*) as chosen, before a view's bounds
         self._abandoned_view: CoverageBox | None = None  # the view this engagement let go
         self._armed = False
@@ -288,6 +289,7 @@ class VpcAvoider:
         # going through the tail): the watch must not switch it back.
         gamma0 = wrap_scalar(feature.gamma)
         self._first_seen_aft = abs(gamma0) > math.pi / 2
+        self._first_bearing = abs(gamma0)
         self._mirrored = (
             abs(gamma0) > self.settings.avoidance.mirror_aft_bearing and gamma0 * gamma_ref < 0
         )
@@ -398,15 +400,20 @@ class VpcAvoider:
             return
         self._side_judged = True
         # With a limited view (a forward camera) the other side lies across the nose: the
-        # switch would turn through the object; letting it pass (_let_pass) does better.
-        switch = self.settings.avoidance.switch_side_on_constant_bearing
-        if verdict and self._limited_view():
-            # Held inside the view on a constant bearing: the view leaves no escape. Let it
-            # go and fly the unconstrained s*, as at an engagement whose view leaves none.
+        # switch turns through the object's bearing. Made for an object that came in from
+        # the side (a crosser, passed behind; forward-camera campaign: 6 of 12 violations,
+        # all first seen 34–40° off the nose, avoided); one first seen near the nose was met
+        # in that turn (head-on, climbing, descending: 4 new ones), so there the view is
+        # given up and the unconstrained s* flown, as at an engagement whose view leaves no
+        # escape.
+        a = self.settings.avoidance
+        switch = a.switch_side_on_constant_bearing and not self._mirrored
+        crosser = switch and self._first_bearing >= a.limited_view_switch_bearing
+        if verdict and self._limited_view() and not crosser:
             self._give_up_view()
             events.append("view_given_up")
             return
-        if verdict and switch and not self._limited_view() and not self._mirrored:
+        if verdict and switch:
             self.reference[4] = -self.reference[4]
             if self._view is not None:
                 self.reference[3:5] = self._view.clip(*self.reference[3:5])

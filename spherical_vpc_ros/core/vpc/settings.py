@@ -220,6 +220,12 @@ class AvoidanceSettings:
     constant_bearing_window_s: float = 2.0
     constant_bearing_settle_s: float = 2.0
     switch_side_on_constant_bearing: bool = True
+    # With a view limited in azimuth the switch goes across the nose, so it is made only for
+    # an object first seen at least this far off the nose (come in from the side: a crossing
+    # object, whose collision bearing atan(k) is ≥ 25° from k ≈ 0.47 of the aircraft's
+    # speed, passed behind); one first seen nearer the nose (head-on, climbing or descending
+    # onto the aircraft) would be met in the turn, and the view is given up instead.
+    limited_view_switch_bearing: float = math.radians(25.0)
     stop_threshold: float = 0.6  # ε on J_OPT
     min_avoid_time_s: float = 2.0  # J_OPT ≤ ε is only a stop after this long in AVOID
     lost_feature_timeout_s: float = 0.5  # predict the feature with the model this long
@@ -309,7 +315,12 @@ class AvoidanceSettings:
             "[0, π/4] rad",
             self.side_deadband,
         )
-        for name in ("sigma_toward_allowance", "edge_entry_depth", "limited_view_sigma_margin"):
+        for name in (
+            "sigma_toward_allowance",
+            "edge_entry_depth",
+            "limited_view_sigma_margin",
+            "limited_view_switch_bearing",
+        ):
             value = getattr(self, name)
             _require(0 <= value <= math.pi / 2, f"avoidance.{name}", "[0, π/2] rad", value)
         _require(
