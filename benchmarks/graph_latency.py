@@ -1,10 +1,11 @@
 """End-to-end latency over DDS: image stamp → the command that used it.
 
 Starts feature_detector, sphere_projector and vpc_avoider (``control_trigger: feature``)
-as separate processes on a private DDS domain, publishes a 30 fps camera stream (a dim
-target on synthetic sky, stamped with the wall clock) with CameraInfo, IMU attitude and a
-state, plus a 100 Hz mocap stream through state_estimator, and listens to
-``vpc/input_stamp`` (the stamp of the image whose feature each command used). Prints median
+as separate processes on a private DDS domain; a source process of its own publishes a
+30 fps camera stream (a dim target on synthetic sky, stamped with the wall clock) with
+CameraInfo, IMU attitude and a state, plus a 100 Hz mocap stream through state_estimator,
+and this process listens to ``vpc/input_stamp`` (the stamp of the image whose feature each
+command used), counting what is stamped inside a measuring window. Prints median
 and p95 latency per resolution and message counts (published → detected → projected →
 commanded, mocap → state), then a machine-readable last line:
 ``latency_p95_ms_640x480=<f> latency_p95_ms_1280x720=<f>``.
@@ -15,6 +16,7 @@ Run: ``.venv/bin/python benchmarks/graph_latency.py [--seconds 15]``.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import signal
@@ -24,11 +26,11 @@ import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-DOMAIN = str(150 + os.getpid() % 50)
+# A private domain, shared with the source process this one starts (it inherits the env).
+DOMAIN = os.environ.setdefault("SVPC_LATENCY_DOMAIN", str(150 + os.getpid() % 50))
 os.environ["ROS_DOMAIN_ID"] = DOMAIN
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 # Large shared-memory segments: images travel whole (see config/fastdds_profile.xml).
@@ -41,6 +43,7 @@ import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.executors import ExternalShutdownException  # noqa: E402
 from sensor_msgs.msg import CameraInfo, Image, Imu  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
 
@@ -86,61 +89,131 @@ def node_commands(*, mocap: bool, composed: bool) -> list[list[str]]:
 DETECTOR_STAGES = ("arrival_lag_ms_p50", "decode_ms_p50", "detect_ms_p50", "publish_ms_p50")
 
 
+def run_source(width: int, height: int, mocap: bool) -> None:
+    """The camera (and mocap) source: its own process, so that publishing 1 MB frames never
+    delays the listener's receipt of a command. Prints a line when it begins publishing,
+    publishes until SIGINT and then prints the stamps of every image and mocap sample it
+    published (JSON, wall clock)."""
+    rclpy.init()
+    node = rclpy.create_node("latency_source")
+    pubs = {
+        "image": node.create_publisher(Image, "image", SENSOR_PUB_QOS),
+        "info": node.create_publisher(CameraInfo, "camera_info", SENSOR_PUB_QOS),
+        "imu": node.create_publisher(Imu, "imu", SENSOR_PUB_QOS),
+        "state": node.create_publisher(Odometry, "state", SENSOR_PUB_QOS),
+        "pose": node.create_publisher(PoseStamped, "mocap/pose", SENSOR_PUB_QOS),
+    }
+    camera = CameraModel.pinhole(width, height, math.radians(90), R_body_cam=mount_rotation(0.0))
+    renderer = SkyRenderer(
+        replace(SkySettings(), width=width, height=height, horizon_fraction=None), seed=1
+    )
+    images = [
+        array_to_image(
+            renderer.render(k, [Target(width * 0.55 + 0.5 * k, height * 0.45, 3.0, -25.0)]),
+            "mono8",
+            seconds_to_stamp(0.0),
+            "camera",
+        )
+        for k in range(30)
+    ]
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and (
+        node.count_subscribers("image") < 1 or (mocap and node.count_subscribers("mocap/pose") < 1)
+    ):
+        rclpy.spin_once(node, timeout_sec=0.05)
+    stamps: dict[str, list[float]] = {"images": [], "mocap": []}
+
+    def publish_image() -> None:
+        t = time.time()
+        stamp = seconds_to_stamp(t)
+        if not mocap:  # with mocap, state_estimator publishes the state
+            pubs["state"].publish(
+                state_to_odometry(
+                    AircraftState(t, np.array([0.0, 0.0, -1.0]), v_forward=0.2),
+                    frame_id="odom",
+                    child_frame_id="base_stabilized",
+                )
+            )
+            pubs["imu"].publish(imu_from_attitude(0.0, 0.0, 0.0, stamp, "base_link"))
+        pubs["info"].publish(camera_info_from_model(camera, stamp, "camera"))
+        image = images[len(stamps["images"]) % len(images)]
+        t = time.time()
+        image.header.stamp = seconds_to_stamp(t)  # as a driver stamps it
+        pubs["image"].publish(image)
+        stamps["images"].append(t)
+
+    def publish_mocap() -> None:
+        t = time.time()
+        pubs["pose"].publish(
+            mocap_to_pose(t, np.array([0.2 * (t % 100), 0.0, -1.0]), 0.0, 0.0, 0.0, "odom")
+        )
+        pubs["imu"].publish(imu_from_attitude(0.0, 0.0, 0.0, seconds_to_stamp(t), "base_link"))
+        stamps["mocap"].append(t)
+
+    node.create_timer(1.0 / 30.0, publish_image)
+    if mocap:
+        node.create_timer(0.01, publish_mocap)
+    print(json.dumps({"began": time.time()}), flush=True)
+    try:
+        while rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.01)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    print(json.dumps(stamps), flush=True)
+
+
 def run_resolution(
     width: int, height: int, seconds: float, logs: Path, *, mocap: bool, composed: bool = False
 ) -> dict[str, float]:
     """One measurement; with ``mocap`` the 100 Hz mocap → state_estimator stream runs too;
-    ``composed`` runs detector, projector and avoider in one process (svpc_container)."""
+    ``composed`` runs detector, projector and avoider in one process (svpc_container).
+    The camera source is a process of its own (:func:`run_source`); this one only listens,
+    counting what is stamped inside the measuring window."""
     processes = []
     for index, command in enumerate(node_commands(mocap=mocap, composed=composed)):
         with open(logs / f"process{index}_{width}_{composed}.log", "w") as log:
             processes.append(subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT))
+    source = None
     try:
         rclpy.init()
         node = rclpy.create_node("latency_probe")
-        pubs = {
-            "image": node.create_publisher(Image, "image", SENSOR_PUB_QOS),
-            "info": node.create_publisher(CameraInfo, "camera_info", SENSOR_PUB_QOS),
-            "imu": node.create_publisher(Imu, "imu", SENSOR_PUB_QOS),
-            "state": node.create_publisher(Odometry, "state", SENSOR_PUB_QOS),
-            "pose": node.create_publisher(PoseStamped, "mocap/pose", SENSOR_PUB_QOS),
-        }
-        counts = {
-            "images": 0,
-            "detections": 0,
-            "features": 0,
-            "commands": 0,
-            "mocap": 0,
-            "states": 0,
-        }
+        counts = {"commands": 0, "detections": 0, "features": 0, "states": 0}
         latencies: list[float] = []
         seen: set[tuple[int, int]] = set()
-        state: dict[str, Any] = {"k": 0, "measuring": False}
+        window = {"start": math.inf, "stop": math.inf}
+
+        def stamp_s(stamp) -> float:
+            return stamp.sec + 1e-9 * stamp.nanosec
+
+        def inside(t: float) -> bool:
+            return window["start"] <= t < window["stop"]
 
         def on_stamp(msg: Header) -> None:
             key = (msg.stamp.sec, msg.stamp.nanosec)
-            if key in seen:
-                return  # a timer step reusing an older feature
+            if key in seen or not inside(stamp_s(msg.stamp)):
+                return  # a timer step reusing an older feature, or outside the window
             seen.add(key)
             counts["commands"] += 1
-            latencies.append(time.time() - (msg.stamp.sec + 1e-9 * msg.stamp.nanosec))
+            latencies.append(time.time() - stamp_s(msg.stamp))
 
         node.create_subscription(Header, "vpc/input_stamp", on_stamp, COMMAND_QOS)
         stage: dict[str, list[float]] = {"detection": [], "feature": []}
         detector_stages: dict[str, str] = {}  # the detector's own per-stage times
 
         def on_diagnostics(msg: DiagnosticArray) -> None:
+            now = time.time()
             for status in msg.status:
-                if status.name.startswith("feature_detector") and state["measuring"]:
+                if status.name.startswith("feature_detector") and inside(now):
                     detector_stages.update({v.key: v.value for v in status.values})
 
         node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, COMMAND_QOS)
 
         def arrival(name: str, count_key: str):
             def callback(msg) -> None:
-                counts[count_key] += 1
-                stamp = msg.header.stamp
-                stage[name].append(time.time() - (stamp.sec + 1e-9 * stamp.nanosec))
+                t = stamp_s(msg.header.stamp)
+                if inside(t):
+                    counts[count_key] += 1
+                    stage[name].append(time.time() - t)
 
             return callback
 
@@ -150,93 +223,40 @@ def run_resolution(
         node.create_subscription(
             Vector3Stamped, "feature", arrival("feature", "features"), COMMAND_QOS
         )
-        node.create_subscription(
-            Odometry,
-            "state",
-            lambda _m: counts.__setitem__("states", counts["states"] + 1),
-            SENSOR_PUB_QOS,
-        )
-        camera = CameraModel.pinhole(
-            width, height, math.radians(90), R_body_cam=mount_rotation(0.0)
-        )
-        renderer = SkyRenderer(
-            replace(SkySettings(), width=width, height=height, horizon_fraction=None), seed=1
-        )
-        images = [
-            array_to_image(
-                renderer.render(k, [Target(width * 0.55 + 0.5 * k, height * 0.45, 3.0, -25.0)]),
-                "mono8",
-                seconds_to_stamp(0.0),
-                "camera",
-            )
-            for k in range(30)
-        ]
-        # Wait for discovery: every node process subscribed.
+
+        def on_state(msg: Odometry) -> None:
+            counts["states"] += inside(stamp_s(msg.header.stamp))
+
+        node.create_subscription(Odometry, "state", on_state, SENSOR_PUB_QOS)
+        # Wait for discovery: every node process up (publishing its outputs).
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and (
-            node.count_subscribers("image") < 1
-            or node.count_subscribers("feature") < 1
-            or (mocap and node.count_subscribers("mocap/pose") < 1)
+            node.count_publishers("detection") < 1
+            or node.count_publishers("feature") < 1
+            or node.count_publishers("vpc/input_stamp") < 1
+            or (mocap and node.count_publishers("state") < 1)
         ):
             rclpy.spin_once(node, timeout_sec=0.05)
         time.sleep(2.0)  # solver load in vpc_avoider
-        state.update(k=0, measuring=False)
-
-        def publish_image() -> None:
-            t = time.time()
-            stamp = seconds_to_stamp(t)
-            if not mocap:  # with mocap, state_estimator publishes the state
-                pubs["state"].publish(
-                    state_to_odometry(
-                        AircraftState(t, np.array([0.0, 0.0, -1.0]), v_forward=0.2),
-                        frame_id="odom",
-                        child_frame_id="base_stabilized",
-                    )
-                )
-                pubs["imu"].publish(imu_from_attitude(0.0, 0.0, 0.0, stamp, "base_link"))
-            pubs["info"].publish(camera_info_from_model(camera, stamp, "camera"))
-            image = images[state["k"] % len(images)]
-            image.header.stamp = seconds_to_stamp(time.time())  # as a driver stamps it
-            pubs["image"].publish(image)
-            state["k"] += 1
-            if state["measuring"]:
-                counts["images"] += 1
-
-        def publish_mocap() -> None:
-            t = time.time()
-            pubs["pose"].publish(
-                mocap_to_pose(t, np.array([0.2 * (t % 100), 0.0, -1.0]), 0.0, 0.0, 0.0, "odom")
-            )
-            pubs["imu"].publish(imu_from_attitude(0.0, 0.0, 0.0, seconds_to_stamp(t), "base_link"))
-            if state["measuring"]:
-                counts["mocap"] += 1
-
-        timers = [node.create_timer(1.0 / 30.0, publish_image)]
-        if mocap:
-            timers.append(node.create_timer(0.01, publish_mocap))
-        warm_up_end = time.monotonic() + 2.0
-        while time.monotonic() < warm_up_end:
+        command = [sys.executable, __file__, "--source", f"{width}x{height}"]
+        source = subprocess.Popen(
+            command + (["--mocap"] if mocap else []), stdout=subprocess.PIPE, text=True
+        )
+        assert source.stdout is not None
+        began = json.loads(source.stdout.readline())["began"]  # discovered, publishing
+        window["start"] = began + 2.0  # after 2 s of warm-up
+        window["stop"] = window["start"] + seconds
+        while time.time() < window["stop"] + 1.0:  # what is in flight still arrives
             rclpy.spin_once(node, timeout_sec=0.01)
-        latencies.clear()
-        for values in stage.values():
-            values.clear()
-        for key in counts:
-            counts[key] = 0
-        state["measuring"] = True
-        stop_at = time.monotonic() + seconds
-        while time.monotonic() < stop_at:
-            rclpy.spin_once(node, timeout_sec=0.01)
-        state["measuring"] = False
-        for timer in timers:
-            node.destroy_timer(timer)  # stop publishing; what is in flight still arrives
-        end = time.monotonic() + 1.0
-        while time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.01)
+        source.send_signal(signal.SIGINT)
+        out, _ = source.communicate(timeout=30)
+        published = json.loads(out.strip().splitlines()[-1])
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-        for p in processes:  # never leave node processes behind, even on an error
-            p.send_signal(signal.SIGINT)
+        for p in [*processes, *([source] if source else [])]:  # never leave one behind
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
         for p in processes:
             try:
                 p.wait(timeout=15)
@@ -254,6 +274,8 @@ def run_resolution(
     return {
         "median_ms": float(np.median(ms)) if len(ms) else math.nan,
         "p95_ms": float(np.percentile(ms, 95)) if len(ms) else math.nan,
+        "images": sum(window["start"] <= t < window["stop"] for t in published["images"]),
+        "mocap": sum(window["start"] <= t < window["stop"] for t in published["mocap"]),
         **counts,
         **stages,
         **{k: detector_ms(k) for k in DETECTOR_STAGES},
@@ -263,7 +285,13 @@ def run_resolution(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seconds", type=float, default=15.0)
+    parser.add_argument("--source", help=argparse.SUPPRESS)  # WIDTHxHEIGHT: be the source
+    parser.add_argument("--mocap", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.source:
+        width, height = (int(v) for v in args.source.split("x"))
+        run_source(width, height, args.mocap)
+        return
     layouts = {  # key prefix of the last line → (description, composed?)
         "": ("one process per node", False),
         "composed_": (

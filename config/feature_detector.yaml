@@ -44,8 +44,10 @@ feature_detector:
       max_missed_frames: 5
       # mono16 → 8 bit right shift [bits] (range 0 … 8)
       mono16_shift: 8
-      # while a track is held, search the whole frame this often; other frames only a window around the track (1 = whole frame every frame) [frames] (range 1 … 1000)
+      # while a track is held, search the rest of the frame once in this many frames; every frame the window around the track (1 = whole frame every frame) [frames] (range 1 … 1000)
       search_every_frames: 4
+      # spread that search over the frames, one horizontal strip each (no frame costs a whole search); false: the whole frame every search_every_frames-th frame
+      search_strips: true
       # half size of the tracking window (≥ gate_px + 2 · structuring_length) [px] (range 8 … 4096)
       track_window_px: 48
       # fused numba SNR + HMM kernel (false: the OpenCV reference)

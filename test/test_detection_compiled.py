@@ -75,6 +75,39 @@ def test_a_window_update_equals_the_whole_frame_inside_the_window(velocities):
     np.testing.assert_array_equal(got[outside], before[outside])
 
 
+@pytest.mark.parametrize("velocities", VELOCITY_SETS)
+def test_several_windows_in_one_step_equal_the_whole_frame_inside_each(velocities):
+    """A track window overlapping a search strip, updated in one step: inside both (and
+    their overlap, computed twice) the whole-frame step's maps, as if the union had been
+    updated at once; a second step from there still equals the whole frame in both
+    (each window read the maps of the last step, not its neighbour's new ones)."""
+    shape = (40, 60)
+    windows = [(12, 30, 20, 44), (0, 14, 0, 60)]  # a window reaching into the strip above
+    whole = HmmFilterBank(velocities, 0.85, 2.0)
+    windowed = HmmFilterBank(velocities, 0.85, 2.0)
+    frames = _response_sequence(shape, 14, seed=5)
+    statistics = LocalStatistics(frames[0], 8, 1.0)
+    args = (statistics.mean, statistics.inverse_std, 6.0)
+    for pooled in frames[:-2]:
+        whole.update_compiled(pooled, *args)
+        windowed.update_compiled(pooled, *args)
+    # the inner region, away from the windows' outer borders by the branch reach
+    reach = 1 + max(max(abs(dx), abs(dy)) for dx, dy in velocities)
+    for step, pooled in enumerate(frames[-2:]):
+        expected = whole.update_compiled(pooled, *args)
+        got = windowed.update_compiled(pooled, *args, windows=windows)
+        margin = reach * step  # the second step's edges read stale maps outside
+        for r0, r1, c0, c1 in windows:
+            inner = (
+                slice(r0 + margin if r0 else 0, r1 - margin),
+                slice(c0 + margin if c0 else 0, c1 - margin if c1 < shape[1] else c1),
+            )
+            np.testing.assert_array_equal(got[inner], expected[inner])
+        assert expected[:14].max() > 1.0
+    with pytest.raises(ValueError, match="not both"):
+        windowed.update_compiled(frames[0], *args, window=windows[0], windows=windows)
+
+
 def test_after_window_frames_the_outside_continues_from_the_last_whole_frame():
     """Window frames leave T_b outside the window as the last whole frame left it, so the
     next whole frame continues from there: outside the window (less the reach of the
@@ -135,11 +168,13 @@ def test_compiled_detector_equals_the_reference_detector():
                 assert a.score == pytest.approx(b.score, rel=1e-5)
 
 
-def test_gated_tracking_reports_what_whole_frame_processing_reports():
-    """Windowed frames between whole-frame searches follow the target as whole frames do:
-    the same frames with a track, positions within a hundredth of a pixel."""
+@pytest.mark.parametrize("strips", [True, False])
+def test_gated_tracking_reports_what_whole_frame_processing_reports(strips):
+    """Windowed frames (with a search strip, or between whole-frame searches) follow the
+    target as whole frames do: the same frames with a track, positions within a hundredth
+    of a pixel."""
     whole_settings = DetectorSettings(search_every_frames=1)
-    gated_settings = DetectorSettings(search_every_frames=4)
+    gated_settings = DetectorSettings(search_every_frames=4, search_strips=strips)
     windowed = 0
     for seed in range(4):
         whole, _ = _track_run(whole_settings, seed)
@@ -209,3 +244,38 @@ def test_no_window_without_a_track():
     for k in range(20):
         detector.process(renderer.render(k, []), "mono8", k / 30.0, mask=renderer.sky_mask)
     assert detector.counters.window_frames == 0 and detector.counters.tracks_started == 0
+
+
+@pytest.mark.parametrize("strips", [True, False])
+def test_while_tracking_the_rest_of_the_frame_is_searched_every_n_frames(strips):
+    """Outside the tracking window every pooled pixel is searched once in each
+    search_every_frames frames (its pooled response, noisy sky, changes when it is): with
+    strips a quarter of the rows each frame (no frame searched whole), else the whole
+    frame one frame in four."""
+    renderer = SkyRenderer(SkySettings(), seed=3)
+    detector = PointDetector(DetectorSettings(search_every_frames=4, search_strips=strips))
+    previous, changed, tracking = None, [], False
+    for k in range(40):
+        target = Target(300 + 0.5 * k, 200 + 0.3 * k, 2.5, -15.0)
+        detector.process(renderer.render(k, [target]), "mono8", k / 30.0, renderer.sky_mask)
+        score = detector.pooled_response.copy()
+        tracking = tracking or detector.last_window is not None
+        if previous is not None and tracking:
+            outside = score != previous
+            if detector.last_window is not None:  # (None: a whole-frame search)
+                r0, r1, c0, c1 = detector.last_window
+                outside[max(0, r0 - 4) : r1 + 4, max(0, c0 - 4) : c1 + 4] = False
+            changed.append(outside.any(axis=1))  # rows updated outside the window
+        previous = score
+    assert len(changed) >= 24  # tracked and windowed from early on
+    rows = np.array(changed[-24:])  # frames × pooled rows
+    sky_rows = rows.any(axis=0)
+    assert sky_rows.mean() > 0.5  # most rows hold sky (the renderer's mask removes ground)
+    for first in range(0, 24, 4):  # every row of sky updated in each run of 4 frames
+        assert np.array_equal(rows[first : first + 4].any(axis=0), sky_rows)
+    per_frame = rows.sum(axis=1) / sky_rows.sum()
+    if strips:
+        assert per_frame.max() < 0.4  # about a quarter of them each frame, never all
+    else:
+        assert sorted(np.round(per_frame, 1))[-6:] == [1.0] * 6  # whole frames, 1 in 4
+        assert np.count_nonzero(per_frame > 0.5) == 6

@@ -75,10 +75,17 @@ DOCS: dict[str, Doc] = {
     "mono16_shift": ("bits", "mono16 → 8 bit right shift", 0, 8),
     "search_every_frames": (
         "frames",
-        "while a track is held, search the whole frame this often; other frames only a "
-        "window around the track (1 = whole frame every frame)",
+        "while a track is held, search the rest of the frame once in this many frames; "
+        "every frame the window around the track (1 = whole frame every frame)",
         1,
         1000,
+    ),
+    "search_strips": (
+        "",
+        "spread that search over the frames, one horizontal strip each (no frame costs a "
+        "whole search); false: the whole frame every search_every_frames-th frame",
+        None,
+        None,
     ),
     "track_window_px": (
         "px",

@@ -27,7 +27,7 @@ from spherical_vpc_ros.core.detection.spatial import (
     max_pool2,
     subpixel_centroid,
 )
-from spherical_vpc_ros.core.detection.temporal import HmmFilterBank
+from spherical_vpc_ros.core.detection.temporal import HmmFilterBank, Region
 from spherical_vpc_ros.core.errors import ConfigError
 
 #: Velocity branches (pooled px / frame, each ± 1 by the 3×3 neighbourhood): stationary
@@ -60,10 +60,13 @@ class DetectorSettings:
     max_missed_frames: int = 5  # a confirmed track coasts this many frames, then drops
     mono16_shift: int = 8
     # Cost that follows what there is to look at: while one track is held and measured,
-    # the whole frame is searched every ``search_every_frames`` frames and the others are
-    # processed in a window of ± ``track_window_px`` around the predicted track (the HMM
-    # keeps full rate there). 1 = the whole frame every frame.
+    # each frame is processed in a window of ± ``track_window_px`` around the predicted
+    # track (the HMM keeps full rate there), and the rest of the frame is searched once
+    # every ``search_every_frames`` frames: one horizontal strip of 1/search_every_frames of
+    # it per frame (``search_strips``, so that no frame costs a whole search), or the whole
+    # frame every search_every_frames-th frame. 1 = the whole frame every frame.
     search_every_frames: int = 4
+    search_strips: bool = True
     track_window_px: int = 48
     compiled: bool = True  # fused numba SNR + HMM kernel (False: the OpenCV reference)
 
@@ -193,7 +196,7 @@ class PointDetector:
         self.counters = DetectorCounters()
         self.last_score_map: np.ndarray | None = None
         #: The pooled window (row0, row1, col0, col1) of the last frame, None if whole.
-        self.last_window: tuple[int, int, int, int] | None = None
+        self.last_window: Region | None = None
 
     @property
     def pooled_response(self) -> np.ndarray | None:
@@ -238,11 +241,20 @@ class PointDetector:
             self._workspace = Workspace(gray.shape)
         window = self.last_window = self._tracking_window(gray.shape)
         if window is None:
+            regions = None
             response = self._spatial_full(gray, mask)
         else:
-            response = self._spatial_window(gray, mask, window)
-        score = self._temporal(window)
-        peaks = self._peaks(score, window)
+            strip = self._search_strip(gray.shape)
+            regions = [window] if strip is None else [window, strip]
+            for region in regions:
+                response = self._spatial_window(gray, mask, region)
+            self.counters.window_frames += 1
+            if strip is not None and self.counters.frames % s.statistics_every_frames == 0:
+                # (from the strips of the last frames: no frame is searched whole)
+                self._refresh_statistics()
+        score = self._temporal(regions)
+        searched: list[Region | None] = list(regions) if regions else [None]  # None: whole
+        peaks = [p for region in searched for p in self._peaks(score, region)]
         # A peak counts as a measurement only with evidence in this very frame (single-frame
         # SNR above β); otherwise it is the HMM's memory of a target that has gone (a
         # dropout): the track coasts on its velocity instead of following a decaying peak.
@@ -254,7 +266,7 @@ class PointDetector:
         detections = self._update_track(measured, time_s)
         return FrameResult(time_s, detections, time.perf_counter() - start)
 
-    def _tracking_window(self, shape: tuple[int, int]) -> tuple[int, int, int, int] | None:
+    def _tracking_window(self, shape: tuple[int, int]) -> Region | None:
         """The pooled window (row0, row1, col0, col1) to process this frame, or None for
         the whole frame: no track measured last frame, a search frame, or no statistics."""
         s, track = self.settings, self._track
@@ -266,7 +278,7 @@ class PointDetector:
             or track.missed > 0
             or track.age < 1
             or self._statistics is None
-            or self.counters.frames % s.search_every_frames == 0
+            or (not s.search_strips and self.counters.frames % s.search_every_frames == 0)
         ):
             return None
         pooled_h, pooled_w = shape[0] // 2, shape[1] // 2
@@ -279,6 +291,22 @@ class PointDetector:
         if row1 - row0 < 2 or col1 - col0 < 2:  # predicted off the image: search it all
             return None
         return row0, row1, col0, col1
+
+    def _search_strip(self, shape: tuple[int, int]) -> Region | None:
+        """With ``search_strips``: this frame's strip of the search, full-width pooled rows
+        (row0, row1, 0, width); the strips of ``search_every_frames`` frames tile the frame."""
+        s = self.settings
+        if not s.search_strips or s.search_every_frames == 1:
+            return None
+        pooled_h, pooled_w = shape[0] // 2, shape[1] // 2
+        n, k = s.search_every_frames, self.counters.frames % s.search_every_frames
+        return k * pooled_h // n, (k + 1) * pooled_h // n, 0, pooled_w
+
+    def _refresh_statistics(self) -> None:
+        ws = self._workspace
+        assert ws is not None and ws.pooled is not None
+        s = self.settings
+        self._statistics = LocalStatistics(ws.pooled, s.noise_window, s.noise_floor)
 
     def _spatial_full(self, gray: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
         """Stage 1 over the whole frame: the CMO response (full res, returned) and the
@@ -297,11 +325,11 @@ class PointDetector:
             or self._statistics.shape != pooled.shape
             or self.counters.frames % s.statistics_every_frames == 0
         ):
-            self._statistics = LocalStatistics(pooled, s.noise_window, s.noise_floor)
+            self._refresh_statistics()
         return response
 
     def _spatial_window(
-        self, gray: np.ndarray, mask: np.ndarray | None, window: tuple[int, int, int, int]
+        self, gray: np.ndarray, mask: np.ndarray | None, window: Region
     ) -> np.ndarray:
         """Stage 1 in the tracking window only: the CMO of a crop with a margin wide enough
         that the response inside equals the whole frame's, written into the full-size
@@ -335,7 +363,6 @@ class PointDetector:
         if mask is not None:
             pooled_sub = cv2.bitwise_and(pooled_sub, self._pooled_mask(mask)[row0:row1, col0:col1])
         ws.pooled[row0:row1, col0:col1] = pooled_sub
-        self.counters.window_frames += 1
         return response
 
     def _crop_workspace(self, shape: tuple[int, int]) -> Workspace:
@@ -344,13 +371,13 @@ class PointDetector:
             cached = self._crop_workspaces[shape] = Workspace(shape)
         return cached
 
-    def _temporal(self, window: tuple[int, int, int, int] | None) -> np.ndarray:
-        """Stage 2: SNR and the HMM bank (in ``window`` only, if given)."""
+    def _temporal(self, regions: list[Region] | None) -> np.ndarray:
+        """Stage 2: SNR and the HMM bank (in ``regions`` only, if given)."""
         s, ws, stats = self.settings, self._workspace, self._statistics
         assert ws is not None and ws.pooled is not None and stats is not None
         if s.compiled:
             score = self._bank.update_compiled(
-                ws.pooled, stats.mean, stats.inverse_std, s.snr_clip, window
+                ws.pooled, stats.mean, stats.inverse_std, s.snr_clip, windows=regions
             )
         else:  # (never windowed: _tracking_window)
             score = self._bank.update(stats.snr(ws.pooled, s.snr_clip))
@@ -370,9 +397,7 @@ class PointDetector:
             self._mask_cache = cached = (mask, pooled)
         return cached[1]
 
-    def _peaks(
-        self, score: np.ndarray, window: tuple[int, int, int, int] | None
-    ) -> list[tuple[int, int]]:
+    def _peaks(self, score: np.ndarray, window: Region | None) -> list[tuple[int, int]]:
         """Peaks of the score above the threshold, searched in ``window`` if given."""
         s = self.settings
         row0, row1, col0, col1 = window or (0, score.shape[0], 0, score.shape[1])

@@ -18,12 +18,17 @@ renormalisation.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import cv2
 import numpy as np
 
 from spherical_vpc_ros.core.detection import kernels
 
 _NEIGHBOURHOOD = np.ones((3, 3), np.uint8)
+
+#: A rectangle of the pooled map: (row0, row1, col0, col1), half-open.
+Region = tuple[int, int, int, int]
 
 
 def _shifted_views(
@@ -109,33 +114,40 @@ class HmmFilterBank:
         mean: np.ndarray,
         inverse_std: np.ndarray,
         clip: float,
-        window: tuple[int, int, int, int] | None = None,
+        window: Region | None = None,
+        *,
+        windows: Sequence[Region] | None = None,
     ) -> np.ndarray:
         """:meth:`update` of the SNR min((pooled − mean)·inverse_std, clip), in one compiled
-        sweep; only inside ``window`` = (row0, row1, col0, col1) if given (half-open; the
-        score outside it is then stale). Returns the score map."""
+        sweep; only inside ``window`` = (row0, row1, col0, col1), or each of ``windows``,
+        if given (half-open; the score outside them is then stale). Every window reads the
+        maps of the last update, so overlapping or adjacent windows give what one update
+        of their union would. Returns the score map."""
         self._allocate(pooled.shape)
         assert self._previous is not None and self._current is not None
         assert self._evidence is not None and self.score is not None
         h, w = pooled.shape
-        row0, row1, col0, col1 = window if window is not None else (0, h, 0, w)
-        kernels.hmm_update(
-            pooled,
-            mean,
-            inverse_std,
-            clip,
-            self.bias,
-            self.forgetting,
-            self._velocity_array,
-            self._previous,
-            self._current,
-            self.score,
-            self._evidence[0],
-            (row0, row1),
-            (col0, col1),
-        )
-        if window is None:
+        if window is not None and windows is not None:
+            raise ValueError("give window or windows, not both")
+        regions = list(windows) if windows is not None else [window] if window else []
+        for row0, row1, col0, col1 in regions or [(0, h, 0, w)]:
+            kernels.hmm_update(
+                pooled,
+                mean,
+                inverse_std,
+                clip,
+                self.bias,
+                self.forgetting,
+                self._velocity_array,
+                self._previous,
+                self._current,
+                self.score,
+                self._evidence[0],
+                (row0, row1),
+                (col0, col1),
+            )
+        if not regions:
             self._previous, self._current = self._current, self._previous
-        else:  # outside the window T_b,k−1 stays the last full frame's
+        for row0, row1, col0, col1 in regions:  # outside them T_b,k−1 stays as it was
             self._previous[:, row0:row1, col0:col1] = self._current[:, row0:row1, col0:col1]
         return self.score
