@@ -57,9 +57,45 @@ MUTATIONS = [
     Mutation(
         "resume_after_a_view_given_up_turns_straight_back",
         f"{PKG}/core/vpc/avoider.py",
-        "limited = _limited(self._view) or _limited(self._abandoned_view)",
-        "limited = _limited(self._view)",
+        "_limited(self._view) or _limited(self._abandoned_view) or self._first_seen_aft",
+        "_limited(self._view) or self._first_seen_aft",
         ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "overtaking_object_let_go_on_j_opt",
+        f"{PKG}/core/vpc/avoider.py",
+        "            and not self._first_seen_aft  # nor held at s* by an object overtaking",
+        "            and True",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "resume_after_an_overtaking_object_turns_straight_back",
+        f"{PKG}/core/vpc/avoider.py",
+        "_limited(self._view) or _limited(self._abandoned_view) or self._first_seen_aft",
+        "_limited(self._view) or _limited(self._abandoned_view)",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "resume_flies_on_towards_the_object",
+        f"{PKG}/core/vpc/avoider.py",
+        "                self._away_heading(state), float(state.position_ned[2]), "
+        "self.hold.forward_speed",
+        "                state.yaw, float(state.position_ned[2]), self.hold.forward_speed",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "limited_view_never_passes_a_crosser_behind",
+        f"{PKG}/core/vpc/avoider.py",
+        "        crosser = switch and self._first_bearing >= a.limited_view_switch_bearing",
+        "        crosser = False",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "campaign_runs_end_4_s_after_resume",
+        f"{PKG}/sim/encounters.py",
+        "        stop_after_resume_s=None,",
+        "        stop_after_resume_s=4.0,",
+        ("test/test_encounters.py",),
     ),
     Mutation(
         "pole_bounds_not_widened",
@@ -121,8 +157,24 @@ MUTATIONS = [
     Mutation(
         "window_maps_swapped_not_copied",
         f"{PKG}/core/detection/temporal.py",
-        "        if window is None:\n            self._previous, self._current",
+        "        if not regions:\n            self._previous, self._current",
         "        if True:\n            self._previous, self._current",
+        DETECTION_TESTS,
+    ),
+    Mutation(
+        "search_strips_always_the_first",
+        f"{PKG}/core/detection/detector.py",
+        "        n, k = s.search_every_frames, self.counters.frames % s.search_every_frames",
+        "        n, k = s.search_every_frames, 0",
+        DETECTION_TESTS,
+    ),
+    Mutation(
+        "search_strip_read_after_the_window_was_written",
+        f"{PKG}/core/detection/temporal.py",
+        "                (col0, col1),\n            )\n        if not regions:",
+        "                (col0, col1),\n            )\n            if regions:\n"
+        "                self._previous[:, row0:row1, col0:col1] = "
+        "self._current[:, row0:row1, col0:col1]\n        if not regions:",
         DETECTION_TESTS,
     ),
     # Flying it on a real vehicle: activation, failsafe, health, outputs, parameters
