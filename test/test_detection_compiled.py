@@ -53,16 +53,20 @@ def test_compiled_bank_equals_the_reference(velocities, shape):
     assert peak > 1.0  # the blobs built evidence: the comparison is not of zeros
 
 
+def _twin_banks(velocities, shape, frames: int, seed: int):
+    """Two equal banks, a response sequence and its statistics' arguments."""
+    banks = (HmmFilterBank(velocities, 0.85, 2.0), HmmFilterBank(velocities, 0.85, 2.0))
+    sequence = _response_sequence(shape, frames, seed=seed)
+    statistics = LocalStatistics(sequence[0], 8, 1.0)
+    return (*banks, sequence, (statistics.mean, statistics.inverse_std, 6.0))
+
+
 @pytest.mark.parametrize("velocities", VELOCITY_SETS)
 def test_a_window_update_equals_the_whole_frame_inside_the_window(velocities):
     """After identical histories, one windowed step gives the whole-frame step's score
     inside the window and leaves the maps outside it as they were."""
     shape, window = (40, 60), (5, 21, 30, 58)
-    whole = HmmFilterBank(velocities, 0.85, 2.0)
-    windowed = HmmFilterBank(velocities, 0.85, 2.0)
-    frames = _response_sequence(shape, 12, seed=3)
-    statistics = LocalStatistics(frames[0], 8, 1.0)
-    args = (statistics.mean, statistics.inverse_std, 6.0)
+    whole, windowed, frames, args = _twin_banks(velocities, shape, 12, seed=3)
     for pooled in frames[:-1]:
         whole.update_compiled(pooled, *args)
         before = windowed.update_compiled(pooled, *args).copy()
@@ -83,11 +87,7 @@ def test_several_windows_in_one_step_equal_the_whole_frame_inside_each(velocitie
     (each window read the maps of the last step, not its neighbour's new ones)."""
     shape = (40, 60)
     windows = [(12, 30, 20, 44), (0, 14, 0, 60)]  # a window reaching into the strip above
-    whole = HmmFilterBank(velocities, 0.85, 2.0)
-    windowed = HmmFilterBank(velocities, 0.85, 2.0)
-    frames = _response_sequence(shape, 14, seed=5)
-    statistics = LocalStatistics(frames[0], 8, 1.0)
-    args = (statistics.mean, statistics.inverse_std, 6.0)
+    whole, windowed, frames, args = _twin_banks(velocities, shape, 14, seed=5)
     for pooled in frames[:-2]:
         whole.update_compiled(pooled, *args)
         windowed.update_compiled(pooled, *args)
