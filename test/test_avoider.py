@@ -603,6 +603,10 @@ def test_a_crosser_on_a_constant_bearing_in_a_forward_view_is_passed_behind():
     events = _avoid_with_world_bearing(nearer, 0.0, 6.0, gamma_deg=-35.0, sigma_deg=92.0)
     names = [e for _, e in events]
     assert "view_given_up" in names and "side_switched" not in names
+    # a given s* (reference_mode: fixed, fig. 4's spiral tracking) is flown as given
+    fixed = _forward_view_avoider(engage_window_s=0.4, reference_mode="fixed")
+    events = _avoid_with_world_bearing(fixed, 0.0, 6.0, gamma_deg=-35.0, sigma_deg=92.0)
+    assert "side_switched" not in [e for _, e in events]
 
 
 def test_a_constant_bearing_inside_a_forward_view_gives_the_view_up():

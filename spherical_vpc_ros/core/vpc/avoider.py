@@ -408,7 +408,11 @@ class VpcAvoider:
         # escape.
         a = self.settings.avoidance
         switch = a.switch_side_on_constant_bearing and not self._mirrored
-        crosser = switch and self._first_bearing >= a.limited_view_switch_bearing
+        crosser = (
+            switch
+            and a.reference_mode != "fixed"  # (a given s* is flown as given)
+            and self._first_bearing >= a.limited_view_switch_bearing
+        )
         if verdict and self._limited_view() and not crosser:
             self._give_up_view()
             events.append("view_given_up")
