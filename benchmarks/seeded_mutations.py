@@ -86,8 +86,8 @@ MUTATIONS = [
     Mutation(
         "limited_view_never_passes_a_crosser_behind",
         f"{PKG}/core/vpc/avoider.py",
-        "        crosser = switch and self._first_bearing >= a.limited_view_switch_bearing",
-        "        crosser = False",
+        "            and self._first_bearing >= a.limited_view_switch_bearing",
+        "            and False",
         ("test/test_avoider.py",),
     ),
     Mutation(
@@ -107,21 +107,21 @@ MUTATIONS = [
     Mutation(
         "limited_view_resume_turns_straight_back",
         f"{PKG}/core/vpc/avoider.py",
-        "            if self._limited_view() and self.hold is not None",
+        "            if still_closing and self.hold is not None",
         "            if False and self.hold is not None",
         ("test/test_avoider.py",),
     ),
     Mutation(
         "mirrored_side_switched_back",
         f"{PKG}/core/vpc/avoider.py",
-        "        if verdict and switch and not self._limited_view() and not self._mirrored:",
-        "        if verdict and switch and not self._limited_view():",
+        "        switch = a.switch_side_on_constant_bearing and not self._mirrored",
+        "        switch = a.switch_side_on_constant_bearing",
         ("test/test_encounter_classes.py",),
     ),
     Mutation(
         "constant_bearing_keeps_the_view",
         f"{PKG}/core/vpc/avoider.py",
-        "        if verdict and self._limited_view():",
+        "        if verdict and self._limited_view() and not crosser:",
         "        if False:",
         ("test/test_avoider.py",),
     ),
