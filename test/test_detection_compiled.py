@@ -71,7 +71,7 @@ def test_a_window_update_equals_the_whole_frame_inside_the_window(velocities):
         whole.update_compiled(pooled, *args)
         before = windowed.update_compiled(pooled, *args).copy()
     expected = whole.update_compiled(frames[-1], *args)
-    got = windowed.update_compiled(frames[-1], *args, window=window)
+    got = windowed.update_compiled(frames[-1], *args, windows=[window])
     r0, r1, c0, c1 = window
     np.testing.assert_array_equal(got[r0:r1, c0:c1], expected[r0:r1, c0:c1])
     outside = np.ones(shape, bool)
@@ -104,8 +104,6 @@ def test_several_windows_in_one_step_equal_the_whole_frame_inside_each(velocitie
             )
             np.testing.assert_array_equal(got[inner], expected[inner])
         assert expected[:14].max() > 1.0
-    with pytest.raises(ValueError, match="not both"):
-        windowed.update_compiled(frames[0], *args, window=windows[0], windows=windows)
 
 
 def test_after_window_frames_the_outside_continues_from_the_last_whole_frame():
@@ -122,7 +120,7 @@ def test_after_window_frames_the_outside_continues_from_the_last_whole_frame():
     for bank in (gated, skipped):
         bank.update_compiled(frames[0], *args)
         bank.update_compiled(frames[1], *args)
-    gated.update_compiled(frames[2], *args, window=window)  # one window frame
+    gated.update_compiled(frames[2], *args, windows=[window])  # one window frame
     expected = skipped.update_compiled(frames[3], *args).copy()
     got = gated.update_compiled(frames[3], *args)
     reach = 1 + max(max(abs(dx), abs(dy)) for dx, dy in velocities)

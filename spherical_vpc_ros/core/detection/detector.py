@@ -296,7 +296,7 @@ class PointDetector:
         """With ``search_strips``: this frame's strip of the search, full-width pooled rows
         (row0, row1, 0, width); the strips of ``search_every_frames`` frames tile the frame."""
         s = self.settings
-        if not s.search_strips or s.search_every_frames == 1:
+        if not s.search_strips:
             return None
         pooled_h, pooled_w = shape[0] // 2, shape[1] // 2
         n, k = s.search_every_frames, self.counters.frames % s.search_every_frames

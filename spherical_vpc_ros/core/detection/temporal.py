@@ -114,22 +114,18 @@ class HmmFilterBank:
         mean: np.ndarray,
         inverse_std: np.ndarray,
         clip: float,
-        window: Region | None = None,
-        *,
         windows: Sequence[Region] | None = None,
     ) -> np.ndarray:
         """:meth:`update` of the SNR min((pooled − mean)·inverse_std, clip), in one compiled
-        sweep; only inside ``window`` = (row0, row1, col0, col1), or each of ``windows``,
-        if given (half-open; the score outside them is then stale). Every window reads the
-        maps of the last update, so overlapping or adjacent windows give what one update
-        of their union would. Returns the score map."""
+        sweep; only inside each of ``windows`` = (row0, row1, col0, col1), if given
+        (half-open; the score outside them is then stale). Every window reads the maps of
+        the last update, so overlapping or adjacent windows give what one update of their
+        union would. Returns the score map."""
         self._allocate(pooled.shape)
         assert self._previous is not None and self._current is not None
         assert self._evidence is not None and self.score is not None
         h, w = pooled.shape
-        if window is not None and windows is not None:
-            raise ValueError("give window or windows, not both")
-        regions = list(windows) if windows is not None else [window] if window else []
+        regions = list(windows or [])
         for row0, row1, col0, col1 in regions or [(0, h, 0, w)]:
             kernels.hmm_update(
                 pooled,

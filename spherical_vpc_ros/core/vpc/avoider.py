@@ -150,7 +150,6 @@ class VpcAvoider:
         # What RESUME flies (None: the course held before the encounter).
         self._resume_target: FlightCondition | None = None
         self._mirrored = False  # γ* put on the other side of an object closing from behind
-        self._first_seen_aft = False  # this engagement's object was aft of the beam
         self._first_bearing = 0.0  # |γ₀| of this engagement's object (rad)
         self._free_reference = (0.0, 0.0)  # (σ*, γ*) as chosen, before a view's bounds
         self._abandoned_view: CoverageBox | None = None  # the view this engagement let go
@@ -288,10 +287,10 @@ class VpcAvoider:
         # switch the constant-bearing watch would make (it takes longer to show, the turn
         # going through the tail): the watch must not switch it back.
         gamma0 = wrap_scalar(feature.gamma)
-        self._first_seen_aft = abs(gamma0) > math.pi / 2
         self._first_bearing = abs(gamma0)
         self._mirrored = (
-            abs(gamma0) > self.settings.avoidance.mirror_aft_bearing and gamma0 * gamma_ref < 0
+            self._first_bearing > self.settings.avoidance.mirror_aft_bearing
+            and gamma0 * gamma_ref < 0
         )
         self._losses = 0
         self.reference = np.array([state.yaw, 0.0, 0.0, sigma_ref, gamma_ref])
@@ -431,6 +430,11 @@ class VpcAvoider:
         self.solver.set_feature_bounds(None, None)
         self.reference[3:5] = self._free_reference
         self.counters.view_given_up += 1
+
+    @property
+    def _first_seen_aft(self) -> bool:
+        """Was this engagement's object first seen aft of the beam (overtaking)?"""
+        return self._first_bearing > math.pi / 2
 
     def _limited_view(self) -> bool:
         """Does this engagement fly in a view limited in azimuth (e.g. a forward camera)?"""

@@ -131,8 +131,7 @@ def sigma_ref_offset(
     climb or descend towards it. For an object first seen at the edge of a limited view,
     ``limited_view_sigma_margin`` *beyond* the object's own: it has just come in from the
     side, often late and close, where the allowance would fly towards its altitude
-    (forward camera, 2000 encounters: 20 → 5 avoidable violations with the stop's fly-on
-    after a view given up)."""
+    (forward-camera campaign: docs/simulation.md)."""
     own = abs(math.pi / 2 - feature.sigma)
     if edge_entry:
         wanted = own + settings.limited_view_sigma_margin
