@@ -60,8 +60,14 @@ vpc_avoider:
       aft_sigma_ref_offset: 0.523598776
       # an object first seen at the edge of a view limited in azimuth: σ* takes it at least this much further from the horizon than its first σ (a vertical escape) [rad] (range 0 … 1.5708)
       limited_view_sigma_margin: 0.523598776
-      # first seen less than this inside a limited view's edge (or beyond it): just come in from the side (limited_view_sigma_margin applies) [rad] (range 0 … 1.5708)
+      # first seen less than this inside a limited view's edge (or beyond it): just come in from the side (limited_view_sigma_margin and the edge escape apply) [rad] (range 0 … 1.5708)
       edge_entry_depth: 0.087266463
+      # edge escape: from such an object's first detection, climb (object at or below the horizon) or descend this far from the held altitude at full rate, and stay at least that far while avoiding and flying on past it; range is unknown, so this is the separation wanted (≥ the safety radius); 0 = off [m] (range 0 … 50)
+      edge_escape_altitude_m: 0.6
+      # the edge escape's vertical-speed loop: stiff, so that the thrust bound sets how fast it reaches the v_z bound [1/s] (range 0.1 … 100)
+      escape_vertical_speed_gain: 8.0
+      # forward speed during the edge escape (until the object is lost at the view's edge or the stop), as a multiple of model.forward_speed_mps: −1 backs off at cruise speed, 0 stops, 1 flies on (range -1 … 1)
+      edge_escape_speed_ratio: -1.0
       # while avoiding, a line of sight turning slower is a collision course [rad/s] (range 0 … 10)
       constant_bearing_rate: 0.03
       # window over which the line-of-sight rate is measured [s] (range 0.001 … 60)

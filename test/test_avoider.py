@@ -720,3 +720,119 @@ def test_an_object_first_seen_aft_is_not_let_go_on_j_opt_below_epsilon(
         assert "stopped_timeout" in out.events and out.mode is Mode.RESUME
         # flies on at the stop's heading and altitude (not back to yaw 0 and 1.0 m)
         assert abs(out.yaw_rate_cmd) < 1e-9 and abs(out.v_down_ref) < 1e-9
+
+
+def _looking(avoider: VpcAvoider, down: float = -1.0, seconds: float = 1.0) -> float:
+    """Cruise ``seconds`` with nothing in view (at NED down ``down``); the time reached."""
+    t = 0.0
+    while t < seconds:
+        avoider.step(dataclasses.replace(_state(t), position_ned=np.array([0.0, 0.0, down])), None)
+        t += 0.04
+    return t
+
+
+@pytest.mark.parametrize(("sigma_deg", "climbs"), [(85.0, True), (100.0, False)])
+def test_an_edge_entry_escapes_vertically_and_backs_off_from_its_first_detection(
+    sigma_deg, climbs
+):
+    """An object coming in at a forward view's edge (35°, 2° inside the box) after 1 s of
+    looking: from its first detection — before the engage window is full — the aircraft
+    backs off at cruise speed and climbs (object at or below the horizon) or descends at
+    the v_z bound, with the thrust at its bound; then AVOID keeps both. Seen well inside
+    the view: cruise."""
+    avoider = _forward_view_avoider()
+    hover = avoider.settings.model.hover_thrust_n
+    lo, hi = avoider.settings.thrust_bounds_n
+    t = _looking(avoider)
+    first = avoider.step(_state(t), _feature(t, sigma_deg, 35.0))
+    assert first.mode is Mode.CRUISE  # the window (0.4 s) has only begun
+    assert first.forward_speed_ref == pytest.approx(-0.2)
+    assert first.v_down_ref == pytest.approx(-0.4 if climbs else 0.4)
+    assert first.thrust_n == pytest.approx(hi if climbs else lo)
+    while avoider.mode is Mode.CRUISE:
+        t += 0.04
+        out = avoider.step(_state(t), _feature(t, sigma_deg, 35.0))
+    for _ in range(5):
+        t += 0.04
+        out = avoider.step(_state(t), _feature(t, sigma_deg, 35.0))
+        assert out.mode is Mode.AVOID and out.forward_speed_ref == pytest.approx(-0.2)
+        assert (out.thrust_n > 1.1 * hover) if climbs else (out.thrust_n < 0.9 * hover)
+    inside = _forward_view_avoider()
+    t = _looking(inside)
+    out = inside.step(_state(t), _feature(t, sigma_deg, 10.0))
+    assert out.forward_speed_ref == pytest.approx(0.2) and abs(out.v_down_ref) < 1e-9
+
+
+def test_an_object_at_the_edge_from_the_first_frames_did_not_come_in():
+    """Seen at the edge within an engage window of the avoider's start (as an encounter
+    that begins with a distant object there): no escape, the usual engagement."""
+    avoider = _forward_view_avoider()
+    t, out = 0.0, None
+    while avoider.mode is Mode.CRUISE:
+        out = avoider.step(_state(t), _feature(t, 85.0, 35.0))
+        assert out.forward_speed_ref == pytest.approx(0.2)
+        assert out.mode is Mode.AVOID or abs(out.v_down_ref) < 1e-9
+        t += 0.04
+    out = avoider.step(_state(t), _feature(t, 85.0, 35.0))
+    assert out.mode is Mode.AVOID and out.forward_speed_ref == pytest.approx(0.2)
+
+
+@pytest.mark.parametrize(
+    "avoider",
+    [
+        VpcAvoider(VpcSettings()),  # the whole sphere seen: no edge
+        _forward_view_avoider(edge_escape_altitude_m=0.0),  # off
+    ],
+    ids=["full-coverage", "off"],
+)
+def test_no_edge_escape_without_a_limited_view_or_when_off(avoider):
+    t = _looking(avoider)
+    out = avoider.step(_state(t), _feature(t, 85.0, 35.0))
+    assert out.forward_speed_ref == pytest.approx(0.2) and abs(out.v_down_ref) < 1e-9
+
+
+def test_an_edge_escape_without_an_engagement_is_held_then_called_off():
+    """One detection at the edge, then nothing (it went out of the view again, or was a
+    glint): the escape holds for max_hold_s past it, then the aircraft cruises back."""
+    avoider = _forward_view_avoider()
+    t = _looking(avoider)
+    avoider.step(_state(t), _feature(t, 85.0, 35.0))
+    hold_s = avoider.settings.avoidance.max_hold_s
+    climbed = dataclasses.replace(
+        _state(t + hold_s - 0.1), position_ned=np.array([0.0, 0.0, -1.6])
+    )
+    during = avoider.step(climbed, None)
+    assert during.forward_speed_ref == pytest.approx(-0.2)
+    assert abs(during.v_down_ref) < 1e-9  # at the escape's 1.0 + 0.6 m
+    after = avoider.step(dataclasses.replace(climbed, time_s=t + hold_s + 0.1), None)
+    assert after.mode is Mode.CRUISE and after.forward_speed_ref == pytest.approx(0.2)
+    assert after.v_down_ref == pytest.approx(0.4)  # back down to the held 1.0 m
+
+
+def test_an_edge_escape_stays_inside_the_altitude_envelope():
+    """Held 0.5 m above the 0.3 m floor, an object above at the edge: the descent stops at
+    the floor, not 0.6 m down; with no room at all there is no vertical escape."""
+    avoider = _forward_view_avoider()
+    t = _looking(avoider, down=-0.8)
+    low = dataclasses.replace(_state(t), position_ned=np.array([0.0, 0.0, -0.8]))
+    assert avoider.step(low, _feature(t, 100.0, 35.0)).v_down_ref > 0.3  # descends
+    at_floor = dataclasses.replace(low, time_s=t + 0.04, position_ned=np.array([0.0, 0.0, -0.3]))
+    assert abs(avoider.step(at_floor, None).v_down_ref) < 1e-9
+    floor = _forward_view_avoider()
+    t = _looking(floor, down=-0.3)
+    at = dataclasses.replace(_state(t), position_ned=np.array([0.0, 0.0, -0.3]))
+    assert abs(floor.step(at, _feature(t, 100.0, 35.0)).v_down_ref) < 1e-9
+
+
+def test_after_an_edge_escape_resume_flies_on_at_least_as_far_from_the_object():
+    """Stopped (here on the time bound) before the escape's altitude was reached: RESUME
+    flies on climbing to it, not level at the altitude of the stop."""
+    avoider = _forward_view_avoider(max_avoid_time_s=0.5)
+    t = _looking(avoider)
+    while avoider.mode is not Mode.RESUME:
+        out = avoider.step(_state(t), _feature(t, 85.0, 35.0))
+        t += 0.04
+    out = avoider.step(_state(t), None)
+    assert out.mode is Mode.RESUME and out.v_down_ref == pytest.approx(-0.4)
+    there = dataclasses.replace(_state(t + 0.04), position_ned=np.array([0.0, 0.0, -1.6]))
+    assert abs(avoider.step(there, None).v_down_ref) < 1e-9  # at 1.0 + 0.6 m: level

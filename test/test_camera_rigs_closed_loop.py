@@ -73,6 +73,12 @@ def test_a_forward_camera_keeps_the_object_in_view_while_avoiding_and_resumes():
         ("forward_camera", "oblique", 117),
         ("forward_camera", "crossing_left", 241),  # in view 1.7 s before the sphere, 0.48 m
         ("forward_camera", "climbing", 336),  # in view 1.7 s before the sphere, 0.47 m
+        # Come in at the view's edge 0.8–1.9 s before the closest approach, escaped by
+        # backing off and climbing or descending from the first detection:
+        ("forward_camera", "crossing_left", 129),  # 2.8×, was 0.38 m
+        ("forward_camera", "crossing_right", 442),  # 2.0×, was 0.29 m
+        ("forward_camera", "descending", 1563),  # 1.5×, came in above: was 0.34 m
+        ("forward_camera", "climbing", 1816),  # was 0.31 m
         ("fisheye_rig", "crossing_left", 3),
         ("fisheye_rig", "overtaking", 5),
         ("fisheye_rig", "overtaking", 136),  # 1.3×, J_OPT ≤ ε stop while closing: 0.47 m

@@ -167,9 +167,33 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "avoidance.edge_entry_depth": (
         "rad",
         "first seen less than this inside a limited view's edge (or beyond it): just come in "
-        "from the side (limited_view_sigma_margin applies)",
+        "from the side (limited_view_sigma_margin and the edge escape apply)",
         0.0,
         PI / 2,
+    ),
+    "avoidance.edge_escape_altitude_m": (
+        "m",
+        "edge escape: from such an object's first detection, climb (object at or below the "
+        "horizon) or descend this far from the held altitude at full rate, and stay at "
+        "least that far while avoiding and flying on past it; range is unknown, so this is "
+        "the separation wanted (≥ the safety radius); 0 = off",
+        0.0,
+        50.0,
+    ),
+    "avoidance.edge_escape_speed_ratio": (
+        "",
+        "forward speed during the edge escape (until the object is lost at the view's edge "
+        "or the stop), as a multiple of model.forward_speed_mps: −1 backs off at cruise "
+        "speed, 0 stops, 1 flies on",
+        -1.0,
+        1.0,
+    ),
+    "avoidance.escape_vertical_speed_gain": (
+        "1/s",
+        "the edge escape's vertical-speed loop: stiff, so that the thrust bound sets how fast "
+        "it reaches the v_z bound",
+        0.1,
+        100.0,
     ),
     "avoidance.max_sigma_ref_offset": (
         "rad",

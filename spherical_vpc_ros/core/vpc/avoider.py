@@ -153,6 +153,10 @@ class VpcAvoider:
         self._first_bearing = 0.0  # |γ₀| of this engagement's object (rad)
         self._free_reference = (0.0, 0.0)  # (σ*, γ*) as chosen, before a view's bounds
         self._abandoned_view: CoverageBox | None = None  # the view this engagement let go
+        # Altitude (NED down, m) a vertical escape from an edge entry climbs or descends to;
+        # None: no escape in this engagement (see edge_escape_altitude_m).
+        self._escape_down: float | None = None
+        self._started_at = math.nan  # time of the first step
         self._armed = False
         self._last_feature: FeatureMeasurement | None = None
         self._predicted: np.ndarray | None = None  # (σ, γ) propagated while the feature is lost
@@ -187,6 +191,7 @@ class VpcAvoider:
             feature = None
         if self.hold is None:
             self.hold = self._capture(state)
+            self._started_at = state.time_s
         events: list[str] = []
         fresh = feature is not None and (
             self._last_feature is None or feature.time_s > self._last_feature.time_s
@@ -197,6 +202,7 @@ class VpcAvoider:
         ):
             self.mode = Mode.CRUISE
             self._passed_reported = False
+            self._escape_down = None  # back to the old course
             events.append("rearmed")
         if (
             self.mode is Mode.CRUISE
@@ -206,6 +212,7 @@ class VpcAvoider:
         ):
             if self._passed_before_engaging():
                 self._window.clear()
+                self._escape_down = None
                 self.counters.passed_ignored += 1
                 if not self._passed_reported:  # one event per re-arm, the count for all
                     events.append("passed_object_ignored")
@@ -218,7 +225,7 @@ class VpcAvoider:
         elif self.mode is Mode.RESUME:
             output = self._cruise_output(state, events, self._resume_target)
         else:
-            output = self._cruise_output(state, events)
+            output = self._cruise(state, events)
         self._last_time = state.time_s
         self.last_output = output
         self._delay.record(state, output.thrust_n, output.yaw_rate_cmd)
@@ -227,6 +234,22 @@ class VpcAvoider:
         return output
 
     # ----------------------------------------------------------------- modes
+    def _cruise(self, state: AircraftState, events: list[str]) -> AvoiderOutput:
+        """CRUISE: the course held — or, from an edge entry's first detection, already its
+        vertical escape; held ``max_hold_s`` past the last detection if the window never
+        completes (the object may have gone out of the view's edge, still passing)."""
+        a = self.settings.avoidance
+        if self._escape_down is not None and (
+            not self._window or state.time_s - self._window[-1][0] > a.max_hold_s
+        ):
+            self._escape_down = None
+        if self._escape_down is None or self.hold is None:
+            return self._cruise_output(state, events)
+        target = FlightCondition(self.hold.yaw, self._escape_down, self._escape_speed())
+        return self._cruise_output(
+            state, events, target, vertical_speed_gain=a.escape_vertical_speed_gain
+        )
+
     def _passed_before_engaging(self) -> bool:
         """After an engagement, an object being left behind does not engage again: once its
         line of sight is seen drifting aft it is remembered as passed until a window shows
@@ -245,7 +268,12 @@ class VpcAvoider:
         return FlightCondition(state.yaw, float(state.position_ned[2]), speed)
 
     def _window_complete(self, state: AircraftState, feature: FeatureMeasurement) -> bool:
-        """Collect detections until they span ``engage_window_s``."""
+        """Collect detections until they span ``engage_window_s``. An object first seen at
+        the edge of a limited view (see _edge_entry) has come in from the side, often close:
+        its vertical escape starts at once, not after the window (0.4 s can be a third of
+        the time left); the side comes from its σ as in choose_references. One seen there
+        within a window of the avoider's start did not come in — it was there, as far as
+        anything tells — and gets none."""
         if (
             self._window
             and feature.time_s - self._window[-1][0]
@@ -255,19 +283,31 @@ class VpcAvoider:
         self._window.append(
             (feature.time_s, state.yaw + feature.gamma, feature.sigma, feature.gamma)
         )
+        a = self.settings.avoidance
+        came_in = feature.time_s - self._started_at >= a.engage_window_s
+        if len(self._window) == 1 and came_in and self._edge_entry(feature):
+            below = feature.sigma <= math.pi / 2 + a.side_deadband
+            self._escape_down = self._escape_altitude(climb=below)
         return feature.time_s - self._window[0][0] >= self.settings.avoidance.engage_window_s
+
+    def _edge_entry(self, feature: FeatureMeasurement) -> bool:
+        """Is ``feature`` less than ``edge_entry_depth`` inside (or beyond) the edge of a
+        coverage box limited in azimuth (a forward camera's)?"""
+        view = box_for(self._coverage, feature.sigma, feature.gamma)
+        return _limited(view) and view.depth(feature.sigma, feature.gamma) < (
+            self.settings.avoidance.edge_entry_depth
+        )
 
     def _engage(self, state: AircraftState, feature: FeatureMeasurement) -> None:
         self._view = box_for(self._coverage, feature.sigma, feature.gamma)
         a = self.settings.avoidance
         # Just come in at the side of a limited view: possibly late and close (see
         # limited_view_sigma_margin); the box holds the feature to within its margin.
-        edge_entry = (
-            _limited(self._view)
-            and self._view.depth(feature.sigma, feature.gamma) < a.edge_entry_depth
-        )
+        edge_entry = self._edge_entry(feature)
         sigma_ref, gamma_ref = choose_references(a, self._window, feature, edge_entry=edge_entry)
         self._free_reference = (sigma_ref, gamma_ref)  # s* before the view's bounds
+        if self._escape_down is not None:  # (begun at the window's first detection)
+            self._escape_down = self._escape_altitude(climb=sigma_ref < math.pi / 2)
         self._abandoned_view = None
         if self._view is not None:  # s* inside the rig's view: never lose it by design ...
             in_view = self._view.clip(sigma_ref, gamma_ref)
@@ -357,6 +397,15 @@ class VpcAvoider:
             return self._stop(state, events, "stopped", result)
         v_down_next = float(result.states[1, 1]) if len(result.states) > 1 else state.v_down
         thrust = float(result.command[0])
+        if self._escape_down is not None:  # at least the escape's climb (or descent)
+            escape = self._cruise_output(
+                state,
+                [],
+                FlightCondition(state.yaw, self._escape_down, 0.0),
+                vertical_speed_gain=a.escape_vertical_speed_gain,
+            )
+            if self._escape_climbs() == (escape.thrust_n > thrust):
+                thrust, v_down_next = escape.thrust_n, escape.v_down_ref
         altitude = -float(state.position_ned[2])
         floor, ceiling = self._altitude_band()
         # Where the aircraft will be in altitude_guard_lead_s at its present vertical speed:
@@ -367,12 +416,17 @@ class VpcAvoider:
             guard = self._cruise_output(state, [], FlightCondition(state.yaw, -edge, 0.0))
             thrust, v_down_next = guard.thrust_n, guard.v_down_ref
             self.counters.altitude_guarded += 1
+        forward_speed = (
+            self.settings.model.forward_speed_mps
+            if self._escape_down is None
+            else self._escape_speed()
+        )
         return AvoiderOutput(
             state.time_s,
             self.mode,
             thrust,
             float(result.command[1]),
-            self.settings.model.forward_speed_mps,
+            forward_speed,
             0.0,
             result.cost,
             self._reported_reference(),
@@ -450,7 +504,7 @@ class VpcAvoider:
         if view is not None and last is not None and view.depth(*last) < VIEW_EDGE:
             events.append("lost_at_view_edge")
             speed = self.settings.model.forward_speed_mps
-            return FlightCondition(self._away_heading(state), float(state.position_ned[2]), speed)
+            return FlightCondition(self._away_heading(state), self._flown_on_down(state), speed)
         return FlightCondition(
             self.reference[0] if self.reference is not None else state.yaw,
             self.hold.down if self.hold else 0.0,
@@ -469,6 +523,43 @@ class VpcAvoider:
         side = gamma if abs(gamma) > 1e-3 or self.reference is None else self.reference[4]
         turn = max(0.0, abs(self.settings.avoidance.gamma_ref) - abs(gamma))
         return wrap_scalar(state.yaw - math.copysign(turn, side))
+
+    def _escape_altitude(self, *, climb: bool) -> float | None:
+        """The altitude (NED down) of a vertical escape: ``edge_escape_altitude_m`` above
+        (``climb``: the object at or below the horizon, σ* < π/2) or below the altitude
+        held before, inside the altitude band; None when off or when the band leaves no
+        room that way."""
+        height = self.settings.avoidance.edge_escape_altitude_m
+        if height <= 0.0 or self.hold is None:
+            return None
+        floor, ceiling = self._altitude_band()
+        held = -self.hold.down
+        wanted = held + height if climb else held - height
+        altitude = min(max(wanted, floor), ceiling)
+        return None if abs(altitude - held) < 1e-6 else -altitude
+
+    def _escape_speed(self) -> float:
+        """Forward speed (m/s) flown during a vertical escape."""
+        a, m = self.settings.avoidance, self.settings.model
+        return a.edge_escape_speed_ratio * m.forward_speed_mps
+
+    def _escape_climbs(self) -> bool:
+        """Does this engagement's vertical escape climb (rather than descend)?"""
+        return (
+            self._escape_down is not None
+            and self.hold is not None
+            and self._escape_down < self.hold.down
+        )
+
+    def _flown_on_down(self, state: AircraftState) -> float:
+        """The altitude (NED down) to fly on at past an object: the present one, or the
+        vertical escape's if that is further from the object's side."""
+        down = float(state.position_ned[2])
+        if self._escape_down is None:
+            return down
+        return (
+            min(down, self._escape_down) if self._escape_climbs() else max(down, self._escape_down)
+        )
 
     def _reported_reference(self) -> np.ndarray:
         """s* as reported (γ* wrapped to (−π, π], whatever arc it is flown on)."""
@@ -552,7 +643,7 @@ class VpcAvoider:
         )
         self._resume_target = (
             FlightCondition(
-                self._away_heading(state), float(state.position_ned[2]), self.hold.forward_speed
+                self._away_heading(state), self._flown_on_down(state), self.hold.forward_speed
             )
             if still_closing and self.hold is not None
             else None
@@ -599,7 +690,12 @@ class VpcAvoider:
         )
 
     def _cruise_output(
-        self, state: AircraftState, events: list[str], target: FlightCondition | None = None
+        self,
+        state: AircraftState,
+        events: list[str],
+        target: FlightCondition | None = None,
+        *,
+        vertical_speed_gain: float | None = None,
     ) -> AvoiderOutput:
         """Hold ``target`` (default: the captured flight condition) with P loops."""
         target = target or self.hold or self._capture(state)
@@ -608,7 +704,8 @@ class VpcAvoider:
         v_down_ref = np.clip(
             a.altitude_gain * (target.down - state.position_ned[2]), b.v_z_min, b.v_z_max
         )
-        accel_down = a.vertical_speed_gain * (v_down_ref - state.v_down)
+        gain = a.vertical_speed_gain if vertical_speed_gain is None else vertical_speed_gain
+        accel_down = gain * (v_down_ref - state.v_down)
         thrust = m.mass_kg * (m.gravity_mps2 - accel_down)  # eq. (9) inverted, z down
         return AvoiderOutput(
             state.time_s,

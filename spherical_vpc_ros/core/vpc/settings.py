@@ -213,6 +213,20 @@ class AvoidanceSettings:
     # of the horizon, instead of the allowance towards it.
     limited_view_sigma_margin: float = math.radians(30.0)
     edge_entry_depth: float = math.radians(5.0)
+    # Such an edge entry is also escaped vertically, whatever the view lets σ* do: the
+    # aircraft climbs (the object at or below the horizon) or descends at full rate until it
+    # is this far from the altitude held before, stays at least that far while avoiding and
+    # flies on there. Range is unknown: this is the separation wanted (≥ the safety
+    # radius). 0: off.
+    edge_escape_altitude_m: float = 0.6
+    # The escape's vertical-speed loop (1/s): stiff, so that the thrust bound, not the
+    # loop, sets how fast it reaches the v_z bound (the cruise loop's 2/s takes ~0.5 s).
+    escape_vertical_speed_gain: float = 8.0
+    # The forward speed during the escape, until the object is lost at the view's edge or
+    # the stop, as a multiple of model.forward_speed_mps: −1 backs off at cruise speed (the
+    # object came in ahead: backing off takes away the aircraft's share of the closing
+    # speed and turns it into separation), 0 stops, 1 flies on.
+    edge_escape_speed_ratio: float = -1.0
     # While avoiding, a line of sight turning slower than constant_bearing_rate (rad/s) over
     # constant_bearing_window_s, measured from constant_bearing_settle_s after engaging, is
     # a collision course: γ* changes side (once). J_OPT ≤ ε stops only after that verdict.
@@ -297,6 +311,24 @@ class AvoidanceSettings:
             self.altitude_guard_lead_s,
         )
         _require(self.max_hold_s >= 0, "avoidance.max_hold_s", "≥ 0 s", self.max_hold_s)
+        _require(
+            0 < self.escape_vertical_speed_gain < math.inf,
+            "avoidance.escape_vertical_speed_gain",
+            "> 0 1/s",
+            self.escape_vertical_speed_gain,
+        )
+        _require(
+            -1.0 <= self.edge_escape_speed_ratio <= 1.0,
+            "avoidance.edge_escape_speed_ratio",
+            "[−1, 1] (a multiple of the cruise speed)",
+            self.edge_escape_speed_ratio,
+        )
+        _require(
+            0 <= self.edge_escape_altitude_m < math.inf,
+            "avoidance.edge_escape_altitude_m",
+            "≥ 0 m (0: off)",
+            self.edge_escape_altitude_m,
+        )
         from spherical_vpc_ros.core.coverage import boxes_from_flat  # (imports the camera)
 
         try:
