@@ -203,3 +203,25 @@ def test_unavoidable_encounters_are_counted_apart_from_the_avoidable_violations(
     assert group["unavoidable"] == 1 and group["unavoidable_violations"] == 1
     assert group["avoidable_violations"] == 1
     assert group["avoidable_violation_rate_95ci"] == list(violation_interval(1, 2))
+
+
+def test_the_unavoidable_verdict_is_taken_from_the_runs_first_detection(model):
+    """The row's first detection is the run's first measured feature, and the verdict is
+    is_unavoidable's on it; a rig that never sees the object is outside coverage."""
+    from spherical_vpc_ros.sim.closed_loop import run_scenario
+    from spherical_vpc_ros.sim.encounters import draw_encounter, is_unavoidable
+
+    forward = EncounterModel.from_dict(
+        {**FAST, "sensor": {"mode": ["forward_camera"], "rigs": {"forward_camera": [
+            {"name": "front", "width": 640, "height": 480, "horizontal_fov_deg": 90.0}
+        ]}}}
+    )  # fmt: skip
+    for class_name, seed in (("head_on", 0), ("crossing_left", 1)):
+        row = run_encounter(forward, EncounterTask(seed, class_name, seed))
+        scenario, params = draw_encounter(forward, class_name, seed)
+        series = run_scenario(scenario).series
+        seen = np.flatnonzero(np.isfinite(series["sigma_meas"]))
+        first = float(series["t"][seen[0]]) if len(seen) else math.inf
+        assert row["first_detection_s"] == pytest.approx(first)
+        assert row["unavoidable"] is is_unavoidable(scenario, params, first)
+        assert row["outside_coverage"] is (not first < params["cpa_no_avoid_time_s"])

@@ -223,15 +223,58 @@ def first_in_view(scenario: Scenario, until_s: float, step_s: float = 0.04) -> f
     return float(times[np.argmax(seen)]) if seen.any() else math.inf
 
 
+def deviation_bound(scenario: Scenario, seconds: float) -> float:
+    """An upper bound (m) on how far the aircraft can be from its straight path ``seconds``
+    after it starts to manoeuvre inside the avoider's envelope: speed between r·v and v
+    (r = ``edge_escape_speed_ratio``: −1 backs off), heading turned at most ω_max (the
+    yaw-rate bound, no lag), vertical speed at most max |v_z|; no acceleration limits.
+
+    The velocity's difference from the straight flight's, u·e(ψ) − v·e(0), is at most
+    (v − u) + v·|e(ψ) − e(0)| ≤ (1 − r)·v + 2v·sin(min(ω_max t, π)/2) and at most 2v;
+    integrated: min(2v·t, (1 − r)·v·t + ∫₀ᵗ 2v·sin(min(ω_max s, π)/2) ds). Vertically
+    max |v_z|·t; the two are orthogonal."""
+    if seconds <= 0.0:
+        return 0.0
+    bounds, avoidance = scenario.vpc.bounds, scenario.vpc.avoidance
+    v = scenario.aircraft.forward_speed_mps
+    slowest = avoidance.edge_escape_speed_ratio if avoidance.edge_escape_altitude_m > 0 else 1.0
+    omega = max(abs(bounds.yaw_rate_cmd_min), abs(bounds.yaw_rate_cmd_max))
+    v_z = max(abs(bounds.v_z_min), abs(bounds.v_z_max))
+    turning = min(seconds, math.pi / omega)  # until the heading has turned half round
+    turn = 4.0 * v / omega * (1.0 - math.cos(omega * turning / 2.0))
+    turn += 2.0 * v * (seconds - turning)  # then at most 2v away from the old path
+    horizontal = min(2.0 * v * seconds, (1.0 - min(slowest, 1.0)) * v * seconds + turn)
+    return math.hypot(horizontal, v_z * seconds)
+
+
 def escape_time(scenario: Scenario, cpa_m: float) -> float:
-    """A lower bound on the time the aircraft needs to keep the sphere: the engage window
-    and the sensor delay, then moving the miss distance out to the safety radius at once
-    at its full speed across the path, horizontally and vertically together
-    (hypot(v, v_z max)) — no turn, no acceleration."""
-    speed = math.hypot(scenario.aircraft.forward_speed_mps, scenario.vpc.bounds.v_z_max)
+    """A lower bound on the time the aircraft needs, from the moment it can first react, to
+    keep the sphere: the least time after which ``deviation_bound`` reaches the gap R − CPA.
+    The aircraft must be that far off its straight path at the closest approach
+    (|r_cpa − d| ≥ R needs |d| ≥ R − |r_cpa|), whatever it does."""
     gap = max(0.0, scenario.object.safety_radius_m - cpa_m)
-    reaction = scenario.vpc.avoidance.engage_window_s + scenario.sensor.delay_s
-    return reaction + gap / speed
+    lo, hi = 0.0, 1.0
+    while deviation_bound(scenario, hi) < gap:
+        lo, hi = hi, 2.0 * hi
+    for _ in range(60):  # bisection: the bound increases with time
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if deviation_bound(scenario, mid) < gap else (lo, mid)
+    return hi
+
+
+def is_unavoidable(scenario: Scenario, params: dict[str, Any], first_detection_s: float) -> bool:
+    """Does physics leave no escape, given when the avoider first had a detection (run time,
+    s; inf: none before the closest approach)? Yes if that came once the object was inside
+    the sphere, or later than ``escape_time_s`` before the closest approach of the straight
+    lines. Until its first detection every avoider flies the same cruise, so this depends
+    on the encounter and the sensor (coverage, delay, missed detections), not on the
+    avoidance."""
+    start = max(0.0, scenario.sensor.detect_after_s)
+    into_sphere = start + params["time_to_sphere_s"]
+    closest = params["cpa_no_avoid_time_s"]
+    if first_detection_s >= min(into_sphere, closest):
+        return True
+    return closest - first_detection_s < params["escape_time_s"]
 
 
 def draw_encounter(
@@ -297,7 +340,9 @@ def draw_encounter(
     )
     cpa, cpa_time = cpa_no_avoid(scenario)
     to_sphere, needed = time_to_sphere(scenario), escape_time(scenario, cpa)
-    seen = first_in_view(scenario, to_sphere)
+    sensing_from = max(0.0, scenario.sensor.detect_after_s)
+    to_closest = max(0.0, cpa_time - sensing_from)
+    seen = first_in_view(scenario, to_closest)
     params = {
         "class": class_name,
         "seed": seed,
@@ -314,14 +359,15 @@ def draw_encounter(
         "miss_probability": p_miss,
         "cpa_no_avoid_m": cpa,
         "cpa_no_avoid_time_s": cpa_time,
-        # Physics leaves no escape: from when the sensor can first see it, the object
-        # reaches the sphere before even the lower bound on the escape time (see
-        # escape_time) — or the rig never sees it before that. Reported apart, never a
-        # success.
         "time_to_sphere_s": to_sphere,
+        "time_to_closest_s": to_closest,
         "escape_time_s": needed,
+        # Expected from the geometry (straight, level flight; the first image reaching the
+        # avoider a delay after the object enters the view): the run replaces both with
+        # its first detection (sim.montecarlo), which attitude and missed detections move.
         "first_in_view_s": seen,
         "outside_coverage": bool(math.isinf(seen)),
-        "unavoidable": bool(to_sphere - seen < needed),
     }
+    first_image = sensing_from + seen + scenario.sensor.delay_s
+    params["unavoidable"] = is_unavoidable(scenario, params, first_image)
     return scenario, params

@@ -35,7 +35,7 @@ from spherical_vpc_ros.sim.closed_loop import (
     object_offsets,
     run_scenario,
 )
-from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter
+from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter, is_unavoidable
 from spherical_vpc_ros.sim.scenario import Scenario
 
 #: Columns that measure this machine, not the encounter: excluded when comparing runs.
@@ -82,6 +82,11 @@ def run_encounter(
     try:
         result = run_scenario(scenario, solver=solver)
         row.update(encounter_outcome(result))
+        # Physics' verdict from the run's first detection (sim.encounters.is_unavoidable):
+        # whether the rig saw the object, and when, is known exactly only from the run.
+        detected = row["first_detection_s"]
+        row["outside_coverage"] = not detected < params["cpa_no_avoid_time_s"]
+        row["unavoidable"] = is_unavoidable(scenario, params, detected)
         row["error"] = ""
     except Exception as error:  # one broken encounter must not end a campaign: record it
         row.update(_failed_outcome())
@@ -109,7 +114,10 @@ def encounter_outcome(result: SimulationResult) -> dict[str, Any]:
     avoiding = np.isin(s["mode"], [MODE_CODES[Mode.AVOID], MODE_CODES[Mode.HOLD]])
     events = [name for _, name in result.events]
     cost, safe = _stop_decision_samples(result)
+    seen = np.flatnonzero(np.isfinite(s["sigma_meas"]))
     return {
+        # run time (s) the avoider had its first detection; inf: none
+        "first_detection_s": float(s["t"][seen[0]]) if len(seen) else math.inf,
         "min_range_m": m["min_range_m"],
         "min_range_time_s": m["min_range_time_s"],
         "safety_radius_m": m["safety_radius_m"],
@@ -135,6 +143,7 @@ def encounter_outcome(result: SimulationResult) -> dict[str, Any]:
 def _failed_outcome() -> dict[str, Any]:
     nan = math.nan
     return {
+        "first_detection_s": nan,
         "min_range_m": nan, "min_range_time_s": nan, "safety_radius_m": nan,
         "violated_safety": False, "engaged_time_s": None, "stop_time_s": None,
         "stop_reason": "", "resumed": False, "engagements": 0,

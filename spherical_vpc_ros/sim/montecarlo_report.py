@@ -224,9 +224,9 @@ def _markdown(stats: dict[str, Any], title: str, with_roc: bool) -> str:
         "",
         "Violations: minimum range inside the safety sphere; interval: exact 95 % "
         "(Clopper–Pearson). Miss distance = minimum range over the run. Unavoidable: the "
-        "object reaches the sphere before the lower bound on the escape time (engage window "
-        "+ delay + the miss to the safety radius at full speed across the path); counted in "
-        "the violations, and apart.",
+        "run's first detection came with the object inside the sphere, or too late to get "
+        "R − CPA off the straight path by the closest approach inside the avoider's "
+        "envelope (sim.encounters.escape_time); counted in the violations, and apart.",
         "",
         "| class | runs | violations | rate [95 % CI] | unavoidable (violated) | "
         "avoidable violations [95 % CI] | miss min / p5 / median (m) | "
