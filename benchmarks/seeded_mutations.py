@@ -78,9 +78,9 @@ MUTATIONS = [
     Mutation(
         "resume_flies_on_towards_the_object",
         f"{PKG}/core/vpc/avoider.py",
-        "                self._away_heading(state), float(state.position_ned[2]), "
+        "                self._away_heading(state), self._flown_on_down(state), "
         "self.hold.forward_speed",
-        "                state.yaw, float(state.position_ned[2]), self.hold.forward_speed",
+        "                state.yaw, self._flown_on_down(state), self.hold.forward_speed",
         ("test/test_avoider.py",),
     ),
     Mutation(
@@ -507,9 +507,81 @@ MUTATIONS = [
     Mutation(
         "unavoidable_never",
         f"{PKG}/sim/encounters.py",
-        '"unavoidable": bool(to_sphere - seen < needed),',
-        '"unavoidable": False,',
+        '    return closest - first_detection_s < params["escape_time_s"]',
+        "    return False",
         ("test/test_encounters.py", "test/test_montecarlo.py"),
+    ),
+    Mutation(
+        "detected_inside_the_sphere_called_avoidable",
+        f"{PKG}/sim/encounters.py",
+        "    if first_detection_s >= min(into_sphere, closest):",
+        "    if first_detection_s >= closest:",
+        ("test/test_encounters.py",),
+    ),
+    Mutation(
+        "deviation_bound_without_backing_off",
+        f"{PKG}/sim/encounters.py",
+        "(1.0 - min(slowest, 1.0)) * v * seconds + turn)",
+        "turn)",
+        ("test/test_encounters.py",),
+    ),
+    Mutation(
+        "verdict_from_the_geometry_not_the_run",
+        f"{PKG}/sim/montecarlo.py",
+        '        row["unavoidable"] = is_unavoidable(scenario, params, detected)',
+        "        pass",
+        ("test/test_montecarlo.py",),
+    ),
+    # The edge escape (a limited view's newcomer)
+    Mutation(
+        "edge_escape_also_for_an_object_there_from_the_start",
+        f"{PKG}/core/vpc/avoider.py",
+        "        came_in = feature.time_s - self._started_at >= a.engage_window_s",
+        "        came_in = True",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "edge_escape_thrust_ignored_in_avoid",
+        f"{PKG}/core/vpc/avoider.py",
+        "            if self._escape_climbs() == (escape.thrust_n > thrust):",
+        "            if False:",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "edge_escape_flies_on_forwards",
+        f"{PKG}/core/vpc/avoider.py",
+        "        return a.edge_escape_speed_ratio * m.forward_speed_mps",
+        "        return m.forward_speed_mps",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "edge_escape_called_off_at_the_first_gap",
+        f"{PKG}/core/vpc/avoider.py",
+        "            not self._window or state.time_s - self._window[-1][0] > a.max_hold_s",
+        "            not self._window or state.time_s - self._window[-1][0] > 0.0",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "edge_escape_leaves_the_altitude_band",
+        f"{PKG}/core/vpc/avoider.py",
+        "        altitude = min(max(wanted, floor), ceiling)",
+        "        altitude = wanted",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "edge_escape_slow_vertical_loop",
+        f"{PKG}/core/vpc/avoider.py",
+        "        gain = a.vertical_speed_gain if vertical_speed_gain is None else "
+        "vertical_speed_gain",
+        "        gain = a.vertical_speed_gain",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "flown_on_at_the_altitude_of_the_stop",
+        f"{PKG}/core/vpc/avoider.py",
+        "        if self._escape_down is None:\n            return down",
+        "        if True:\n            return down",
+        ("test/test_avoider.py",),
     ),
 ]
 

@@ -225,3 +225,23 @@ def test_the_unavoidable_verdict_is_taken_from_the_runs_first_detection(model):
         assert row["first_detection_s"] == pytest.approx(first)
         assert row["unavoidable"] is is_unavoidable(scenario, params, first)
         assert row["outside_coverage"] is (not first < params["cpa_no_avoid_time_s"])
+
+
+def test_a_run_without_a_detection_is_unavoidable_whatever_the_geometry_says(model, monkeypatch):
+    """The verdict is the run's: the same encounter, its run made to report no detection
+    (as a rig whose view the object only grazes), is unavoidable and outside coverage,
+    though the straight-line geometry expected it in view from the start."""
+    from spherical_vpc_ros.sim.encounters import draw_encounter
+
+    outcome = montecarlo.encounter_outcome
+    task = EncounterTask(0, "head_on", 0)
+    seen = run_encounter(model, task)
+    monkeypatch.setattr(
+        montecarlo,
+        "encounter_outcome",
+        lambda result: {**outcome(result), "first_detection_s": math.inf},
+    )
+    unseen = run_encounter(model, task)
+    _, params = draw_encounter(model, "head_on", 0)
+    assert not params["unavoidable"] and not seen["unavoidable"]
+    assert unseen["unavoidable"] and unseen["outside_coverage"]
