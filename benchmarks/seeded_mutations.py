@@ -577,6 +577,22 @@ MUTATIONS = [
         ("test/test_avoider.py",),
     ),
     Mutation(
+        "altitude_guard_with_the_cruise_loop",
+        f"{PKG}/core/vpc/avoider.py",
+        "                FlightCondition(state.yaw, -edge, 0.0),\n"
+        "                vertical_speed_gain=a.escape_vertical_speed_gain,",
+        "                FlightCondition(state.yaw, -edge, 0.0),\n"
+        "                vertical_speed_gain=None,",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "flown_on_below_the_floor",
+        f"{PKG}/core/vpc/avoider.py",
+        "        down = min(max(float(state.position_ned[2]), -ceiling), -floor)",
+        "        down = float(state.position_ned[2])",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
         "flown_on_at_the_altitude_of_the_stop",
         f"{PKG}/core/vpc/avoider.py",
         "        if self._escape_down is None:\n            return down",

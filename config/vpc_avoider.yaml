@@ -64,7 +64,7 @@ vpc_avoider:
       edge_entry_depth: 0.087266463
       # edge escape: from such an object's first detection, climb (object at or below the horizon) or descend this far from the held altitude at full rate, and stay at least that far while avoiding and flying on past it; range is unknown, so this is the separation wanted (≥ the safety radius); 0 = off [m] (range 0 … 50)
       edge_escape_altitude_m: 0.6
-      # the edge escape's vertical-speed loop: stiff, so that the thrust bound sets how fast it reaches the v_z bound [1/s] (range 0.1 … 100)
+      # the vertical-speed loop of the edge escape and of the altitude guard: stiff, so that the thrust bound sets how fast it reaches the v_z bound or brakes a descent [1/s] (range 0.1 … 100)
       escape_vertical_speed_gain: 8.0
       # forward speed during the edge escape (until the object is lost at the view's edge or the stop), as a multiple of model.forward_speed_mps: −1 backs off at cruise speed, 0 stops, 1 flies on (range -1 … 1)
       edge_escape_speed_ratio: -1.0

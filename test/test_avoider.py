@@ -451,8 +451,10 @@ def test_the_altitude_guard_acts_before_a_descent_reaches_the_floor(lead_s, guar
     sinking = AircraftState(time_s=0.04, position_ned=np.array([0.0, 0.0, -0.5]), v_down=0.4)
     out = avoider.step(sinking, _feature(0.04))
     assert (avoider.counters.altitude_guarded == 1) is guarded
-    if guarded:  # braking the descent at the present altitude
-        assert out.thrust_n > settings.model.hover_thrust_n and out.v_down_ref == 0.0
+    if guarded:  # braking the descent at the present altitude, with the thrust bound (the
+        # stiff loop: the cruise loop's 2/s would leave 1.08 × hover and overshoot the floor)
+        assert out.thrust_n == pytest.approx(settings.thrust_bounds_n[1])
+        assert out.v_down_ref == 0.0
 
 
 FORWARD_VIEW_DEG = (70.0, 110.0, -37.0, 37.0)  # a 90° forward camera's box, 8° margin
@@ -836,3 +838,17 @@ def test_after_an_edge_escape_resume_flies_on_at_least_as_far_from_the_object():
     assert out.mode is Mode.RESUME and out.v_down_ref == pytest.approx(-0.4)
     there = dataclasses.replace(_state(t + 0.04), position_ned=np.array([0.0, 0.0, -1.6]))
     assert abs(avoider.step(there, None).v_down_ref) < 1e-9  # at 1.0 + 0.6 m: level
+
+
+def test_a_stop_just_below_the_floor_flies_on_at_the_floor_not_below_it():
+    """The guard stops a descent at the floor to within centimetres; a stop there (a
+    limited view: RESUME flies on at the present altitude) climbs back to the floor."""
+    avoider = _forward_view_avoider(max_avoid_time_s=0.5)
+    t, _ = _engage(avoider, 80.0, 20.0)
+    low = np.array([0.0, 0.0, -0.27])
+    while avoider.mode is not Mode.RESUME:
+        avoider.step(dataclasses.replace(_state(t), position_ned=low), _feature(t, 80.0, 20.0))
+        t += 0.04
+    out = avoider.step(dataclasses.replace(_state(t), position_ned=low), None)
+    assert out.mode is Mode.RESUME
+    assert out.v_down_ref == pytest.approx(-0.03)  # 1/s × the 3 cm up to 0.3 m

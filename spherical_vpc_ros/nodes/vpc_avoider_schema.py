@@ -190,8 +190,8 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     ),
     "avoidance.escape_vertical_speed_gain": (
         "1/s",
-        "the edge escape's vertical-speed loop: stiff, so that the thrust bound sets how fast "
-        "it reaches the v_z bound",
+        "the vertical-speed loop of the edge escape and of the altitude guard: stiff, so that "
+        "the thrust bound sets how fast it reaches the v_z bound or brakes a descent",
         0.1,
         100.0,
     ),

@@ -413,7 +413,12 @@ class VpcAvoider:
         ahead = altitude - state.v_down * a.altitude_guard_lead_s
         if not (floor <= altitude <= ceiling and floor <= ahead <= ceiling):
             edge = min(max(altitude, floor), ceiling)
-            guard = self._cruise_output(state, [], FlightCondition(state.yaw, -edge, 0.0))
+            guard = self._cruise_output(
+                state,
+                [],
+                FlightCondition(state.yaw, -edge, 0.0),
+                vertical_speed_gain=a.escape_vertical_speed_gain,
+            )
             thrust, v_down_next = guard.thrust_n, guard.v_down_ref
             self.counters.altitude_guarded += 1
         forward_speed = (
@@ -553,8 +558,11 @@ class VpcAvoider:
 
     def _flown_on_down(self, state: AircraftState) -> float:
         """The altitude (NED down) to fly on at past an object: the present one, or the
-        vertical escape's if that is further from the object's side."""
-        down = float(state.position_ned[2])
+        vertical escape's if that is further from the object's side — inside the altitude
+        band (a stop can come a few centimetres past the floor the guard stopped a descent
+        at: flown on there, the floor would stay broken)."""
+        floor, ceiling = self._altitude_band()
+        down = min(max(float(state.position_ned[2]), -ceiling), -floor)
         if self._escape_down is None:
             return down
         return (

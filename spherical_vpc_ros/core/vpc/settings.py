@@ -219,8 +219,9 @@ class AvoidanceSettings:
     # flies on there. Range is unknown: this is the separation wanted (≥ the safety
     # radius). 0: off.
     edge_escape_altitude_m: float = 0.6
-    # The escape's vertical-speed loop (1/s): stiff, so that the thrust bound, not the
-    # loop, sets how fast it reaches the v_z bound (the cruise loop's 2/s takes ~0.5 s).
+    # The vertical-speed loop (1/s) of the escape and of the altitude guard: stiff, so that
+    # the thrust bound, not the loop, sets how fast it reaches the v_z bound or brakes a
+    # descent (the cruise loop's 2/s takes ~0.5 s: the guard overshot the floor by 4 cm).
     escape_vertical_speed_gain: float = 8.0
     # The forward speed during the escape, until the object is lost at the view's edge or
     # the stop, as a multiple of model.forward_speed_mps: −1 backs off at cruise speed (the
