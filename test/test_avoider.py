@@ -748,6 +748,7 @@ def test_an_edge_entry_escapes_vertically_and_backs_off_from_its_first_detection
     t = _looking(avoider)
     first = avoider.step(_state(t), _feature(t, sigma_deg, 35.0))
     assert first.mode is Mode.CRUISE  # the window (0.4 s) has only begun
+    assert first.events == ("edge_escape",) and avoider.counters.edge_escapes == 1
     assert first.forward_speed_ref == pytest.approx(-0.2)
     assert first.v_down_ref == pytest.approx(-0.4 if climbs else 0.4)
     assert first.thrust_n == pytest.approx(hi if climbs else lo)
@@ -808,6 +809,7 @@ def test_an_edge_escape_without_an_engagement_is_held_then_called_off():
     assert abs(during.v_down_ref) < 1e-9  # at the escape's 1.0 + 0.6 m
     after = avoider.step(dataclasses.replace(climbed, time_s=t + hold_s + 0.1), None)
     assert after.mode is Mode.CRUISE and after.forward_speed_ref == pytest.approx(0.2)
+    assert after.events == ("edge_escape_called_off",)
     assert after.v_down_ref == pytest.approx(0.4)  # back down to the held 1.0 m
 
 

@@ -557,6 +557,7 @@ class VpcAvoiderNode(ManagedCommandNode):
                 "passed_objects_ignored": avoider.counters.passed_ignored,
                 "altitude_guarded_steps": avoider.counters.altitude_guarded,
                 "views_given_up": avoider.counters.view_given_up,
+                "edge_escapes": avoider.counters.edge_escapes,
                 "last_solve_ms": f"{solve_ms:.3f}",
                 "compiled": avoider.solver.compiled,
             }

@@ -132,6 +132,7 @@ class AvoiderCounters:
     side_switches: int = 0  # γ* moved to the other side: the object held a constant bearing
     passed_ignored: int = 0  # engage windows not engaged: the object is being left behind
     view_given_up: int = 0  # engagements whose view left no escape (flown unconstrained)
+    edge_escapes: int = 0  # vertical escapes begun at an edge entry's first detection
     events: list[tuple[float, str]] = field(default_factory=list)
 
 
@@ -208,7 +209,7 @@ class VpcAvoider:
             self.mode is Mode.CRUISE
             and fresh
             and feature is not None
-            and self._window_complete(state, feature)
+            and self._window_complete(state, feature, events)
         ):
             if self._passed_before_engaging():
                 self._window.clear()
@@ -243,6 +244,7 @@ class VpcAvoider:
             not self._window or state.time_s - self._window[-1][0] > a.max_hold_s
         ):
             self._escape_down = None
+            events.append("edge_escape_called_off")
         if self._escape_down is None or self.hold is None:
             return self._cruise_output(state, events)
         target = FlightCondition(self.hold.yaw, self._escape_down, self._escape_speed())
@@ -267,7 +269,9 @@ class VpcAvoider:
         speed = self.settings.model.forward_speed_mps
         return FlightCondition(state.yaw, float(state.position_ned[2]), speed)
 
-    def _window_complete(self, state: AircraftState, feature: FeatureMeasurement) -> bool:
+    def _window_complete(
+        self, state: AircraftState, feature: FeatureMeasurement, events: list[str]
+    ) -> bool:
         """Collect detections until they span ``engage_window_s``. An object first seen at
         the edge of a limited view (see _edge_entry) has come in from the side, often close:
         its vertical escape starts at once, not after the window (0.4 s can be a third of
@@ -288,6 +292,9 @@ class VpcAvoider:
         if len(self._window) == 1 and came_in and self._edge_entry(feature):
             below = feature.sigma <= math.pi / 2 + a.side_deadband
             self._escape_down = self._escape_altitude(climb=below)
+            if self._escape_down is not None:
+                self.counters.edge_escapes += 1
+                events.append("edge_escape")
         return feature.time_s - self._window[0][0] >= self.settings.avoidance.engage_window_s
 
     def _edge_entry(self, feature: FeatureMeasurement) -> bool:
