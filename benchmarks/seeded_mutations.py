@@ -521,7 +521,7 @@ MUTATIONS = [
     Mutation(
         "deviation_bound_without_backing_off",
         f"{PKG}/sim/encounters.py",
-        "(1.0 - min(slowest, 1.0)) * v * seconds + turn)",
+        "(1.0 - slowest) * v * seconds + turn)",
         "turn)",
         ("test/test_encounters.py",),
     ),
@@ -579,10 +579,9 @@ MUTATIONS = [
     Mutation(
         "altitude_guard_with_the_cruise_loop",
         f"{PKG}/core/vpc/avoider.py",
-        "                FlightCondition(state.yaw, -edge, 0.0),\n"
-        "                vertical_speed_gain=a.escape_vertical_speed_gain,",
-        "                FlightCondition(state.yaw, -edge, 0.0),\n"
-        "                vertical_speed_gain=None,",
+        "            guard = self._stiff_altitude_hold(state, -edge)",
+        "            guard = self._cruise_output("
+        "state, [], FlightCondition(state.yaw, -edge, 0.0))",
         ("test/test_avoider.py",),
     ),
     Mutation(

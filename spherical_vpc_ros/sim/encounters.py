@@ -163,6 +163,11 @@ def _triple(vector: np.ndarray) -> tuple[float, float, float]:
     return x, y, z
 
 
+def _sensing_from(scenario: Scenario) -> float:
+    """Run time (s) from which the sensor can first detect (``sensor.detect_after_s``)."""
+    return max(0.0, scenario.sensor.detect_after_s)
+
+
 def _straight_relative_motion(
     scenario: Scenario, *, from_detection: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -175,7 +180,7 @@ def _straight_relative_motion(
     r0 = np.array(scenario.object.position_ned) - np.array(scenario.aircraft.position_ned)
     v_rel = np.array(scenario.object.velocity_ned) - v_a
     if from_detection:
-        r0 = r0 + v_rel * max(0.0, scenario.sensor.detect_after_s)
+        r0 = r0 + v_rel * _sensing_from(scenario)
     return r0, v_rel
 
 
@@ -243,7 +248,7 @@ def deviation_bound(scenario: Scenario, seconds: float) -> float:
     turning = min(seconds, math.pi / omega)  # until the heading has turned half round
     turn = 4.0 * v / omega * (1.0 - math.cos(omega * turning / 2.0))
     turn += 2.0 * v * (seconds - turning)  # then at most 2v away from the old path
-    horizontal = min(2.0 * v * seconds, (1.0 - min(slowest, 1.0)) * v * seconds + turn)
+    horizontal = min(2.0 * v * seconds, (1.0 - slowest) * v * seconds + turn)  # r ≤ 1
     return math.hypot(horizontal, v_z * seconds)
 
 
@@ -269,8 +274,7 @@ def is_unavoidable(scenario: Scenario, params: dict[str, Any], first_detection_s
     lines. Until its first detection every avoider flies the same cruise, so this depends
     on the encounter and the sensor (coverage, delay, missed detections), not on the
     avoidance."""
-    start = max(0.0, scenario.sensor.detect_after_s)
-    into_sphere = start + params["time_to_sphere_s"]
+    into_sphere = _sensing_from(scenario) + params["time_to_sphere_s"]
     closest = params["cpa_no_avoid_time_s"]
     if first_detection_s >= min(into_sphere, closest):
         return True
@@ -340,7 +344,7 @@ def draw_encounter(
     )
     cpa, cpa_time = cpa_no_avoid(scenario)
     to_sphere, needed = time_to_sphere(scenario), escape_time(scenario, cpa)
-    sensing_from = max(0.0, scenario.sensor.detect_after_s)
+    sensing_from = _sensing_from(scenario)
     to_closest = max(0.0, cpa_time - sensing_from)
     seen = first_in_view(scenario, to_closest)
     params = {

@@ -45,6 +45,7 @@ from spherical_vpc_ros.core.vpc.reference_choice import (
     WindowSample,
     aft_drift,
     choose_references,
+    object_below,
 )
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
 from spherical_vpc_ros.core.vpc.solver import SolveResult, VpcSolver
@@ -290,8 +291,7 @@ class VpcAvoider:
         a = self.settings.avoidance
         came_in = feature.time_s - self._started_at >= a.engage_window_s
         if len(self._window) == 1 and came_in and self._edge_entry(feature):
-            below = feature.sigma <= math.pi / 2 + a.side_deadband
-            self._escape_down = self._escape_altitude(climb=below)
+            self._escape_down = self._escape_altitude(climb=object_below(a, feature.sigma))
             if self._escape_down is not None:
                 self.counters.edge_escapes += 1
                 events.append("edge_escape")
@@ -405,12 +405,7 @@ class VpcAvoider:
         v_down_next = float(result.states[1, 1]) if len(result.states) > 1 else state.v_down
         thrust = float(result.command[0])
         if self._escape_down is not None:  # at least the escape's climb (or descent)
-            escape = self._cruise_output(
-                state,
-                [],
-                FlightCondition(state.yaw, self._escape_down, 0.0),
-                vertical_speed_gain=a.escape_vertical_speed_gain,
-            )
+            escape = self._stiff_altitude_hold(state, self._escape_down)
             if self._escape_climbs() == (escape.thrust_n > thrust):
                 thrust, v_down_next = escape.thrust_n, escape.v_down_ref
         altitude = -float(state.position_ned[2])
@@ -420,12 +415,7 @@ class VpcAvoider:
         ahead = altitude - state.v_down * a.altitude_guard_lead_s
         if not (floor <= altitude <= ceiling and floor <= ahead <= ceiling):
             edge = min(max(altitude, floor), ceiling)
-            guard = self._cruise_output(
-                state,
-                [],
-                FlightCondition(state.yaw, -edge, 0.0),
-                vertical_speed_gain=a.escape_vertical_speed_gain,
-            )
+            guard = self._stiff_altitude_hold(state, -edge)
             thrust, v_down_next = guard.thrust_n, guard.v_down_ref
             self.counters.altitude_guarded += 1
         forward_speed = (
@@ -535,6 +525,16 @@ class VpcAvoider:
         side = gamma if abs(gamma) > 1e-3 or self.reference is None else self.reference[4]
         turn = max(0.0, abs(self.settings.avoidance.gamma_ref) - abs(gamma))
         return wrap_scalar(state.yaw - math.copysign(turn, side))
+
+    def _stiff_altitude_hold(self, state: AircraftState, down: float) -> AvoiderOutput:
+        """The altitude hold towards ``down`` (NED) with the stiff vertical-speed loop
+        (``escape_vertical_speed_gain``): the vertical command of the escape and the guard."""
+        return self._cruise_output(
+            state,
+            [],
+            FlightCondition(state.yaw, down, 0.0),
+            vertical_speed_gain=self.settings.avoidance.escape_vertical_speed_gain,
+        )
 
     def _escape_altitude(self, *, climb: bool) -> float | None:
         """The altitude (NED down) of a vertical escape: ``edge_escape_altitude_m`` above

@@ -60,10 +60,17 @@ def choose_references(
         return settings.sigma_ref, settings.gamma_ref
     sigma_mean, gamma_mean = window_means(window, feature)
     offset = sigma_ref_offset(settings, feature, edge_entry=edge_entry)
-    below = sigma_mean <= math.pi / 2 + settings.side_deadband
-    sigma_ref = math.pi / 2 - offset if below else math.pi / 2 + offset
+    sigma_ref = (
+        math.pi / 2 - offset if object_below(settings, sigma_mean) else math.pi / 2 + offset
+    )
     side = lateral_side(settings, window, feature, gamma_mean)
     return sigma_ref, side * gamma_ref_magnitude(settings, feature)
+
+
+def object_below(settings: AvoidanceSettings, sigma: float) -> bool:
+    """Is an object at colatitude σ to be passed above — below the horizon, or within
+    ``side_deadband`` above it (the fixed preference near the horizon)?"""
+    return sigma <= math.pi / 2 + settings.side_deadband
 
 
 def window_means(
