@@ -153,13 +153,15 @@ def test_exact_replay_reports_a_changed_weight_at_its_first_step(demo_run, tmp_p
     assert other.returncode == 1, other.stdout + other.stderr
     last = dict(item.split("=") for item in other.stdout.strip().splitlines()[-1].split())
     assert float(last["match_fraction"]) < 1.0 and float(last["max_abs_diff"]) > 1e-6
-    # The first differing step is the first step of avoidance (Q acts only in AVOID).
-    engaged = min(t for _, t, msg in messages(out / "bag", ["/vpc/mode"]) if msg.data == "avoid")
-    steps = {
-        int(m.data[0]): int(m.data[1]) for _, _, m in messages(out / "bag", ["/vpc/provenance"])
-    }
-    first = int(last["first_mismatch_step"])
-    assert steps[first] >= engaged - 50_000_000  # not before avoidance began (± a step)
+    # The first differing step is the first step of avoidance (Q acts only in AVOID). The
+    # step is taken from the replay (exact step stamps), not from when the recorder received
+    # vpc/mode: under load that arrives steps late.
+    from spherical_vpc_ros.bag.avoider_replay import overrides_from_files, replay_avoider
+
+    unchanged = replay_avoider(out / "bag")
+    assert int(last["first_mismatch_step"]) == unchanged.first_step_in_mode["avoid"]
+    changed_run = replay_avoider(out / "bag", overrides_from_files([changed]))
+    assert changed_run.first_mismatch["mode"] == "avoid"
 
 
 def test_a_rerun_never_deletes_or_overwrites_a_previous_bag(tmp_path):

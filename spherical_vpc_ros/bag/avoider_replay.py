@@ -50,6 +50,7 @@ class AvoiderReplay:
     missing_inputs: int = 0  # provenance names a message the bag does not hold
     missing_commands: int = 0  # a step whose command the bag does not hold
     revisions: int = 1
+    first_step_in_mode: dict[str, int] = field(default_factory=dict)  # as replayed
     state_topic: str = ""
     feature_topic: str = ""
 
@@ -151,6 +152,7 @@ def replay_avoider(
         now = row[STEP_TIME_NS] * 1e-9
         if row[STATE_NS] < 0:  # the node held: no (fresh) state
             command = (0.0, 0.0, 0.0, 0.0, settings.model.hover_thrust_n)
+            mode = "held"
         else:
             state_msg = states.get(row[STATE_NS])
             feature_msg = features.get(row[FEATURE_NS]) if row[FEATURE_NS] >= 0 else None
@@ -160,6 +162,8 @@ def replay_avoider(
             state = replace(state_from_odometry_fields(state_msg), time_s=now)
             feature = feature_from_vector(feature_msg) if feature_msg is not None else None
             out = avoider.step(state, feature)
+            mode = out.mode.value
+            result.first_step_in_mode.setdefault(mode, row[STEP])
             command = (
                 out.yaw_rate_cmd,
                 out.forward_speed_ref,
@@ -167,13 +171,14 @@ def replay_avoider(
                 out.v_down_ref,
                 out.thrust_n,
             )
-        _compare(result, row[STEP], command, setpoints, thrusts, now, tolerance)
+        _compare(result, row[STEP], mode, command, setpoints, thrusts, now, tolerance)
     return result
 
 
 def _compare(
     result: AvoiderReplay,
     step: int,
+    mode: str,
     command: tuple[float, ...],
     setpoints: dict[int, Any],
     thrusts: dict[int, float],
@@ -205,6 +210,7 @@ def _compare(
         result.first_mismatch_step = step
         result.first_mismatch = {
             "time_s": now,
+            "mode": mode,
             "component": max(diffs, key=lambda k: diffs[k]),
             "recorded": dict(zip(COMPONENTS, recorded, strict=True)),
             "replayed": dict(zip(COMPONENTS, command, strict=True)),

@@ -39,6 +39,8 @@ def _avoider(args: argparse.Namespace) -> int:
     print(f"settings revisions: {result.revisions}")
     print(f"steps compared: {result.steps}  matched: {result.matched}")
     print(f"missing inputs: {result.missing_inputs}  missing commands: {result.missing_commands}")
+    firsts = ", ".join(f"{mode} {step}" for mode, step in result.first_step_in_mode.items())
+    print(f"first step in each mode (replayed): {firsts or 'none'}")
     if result.first_mismatch:
         print("first mismatch: " + json.dumps(result.first_mismatch, default=float))
     print(result.summary_line())
