@@ -11,12 +11,15 @@ import pytest
 
 from spherical_vpc_ros.core.errors import ConfigError
 from spherical_vpc_ros.sim.encounters import (
+    DetectionState,
     EncounterModel,
+    acceleration_limits,
     cpa_no_avoid,
     deviation_bound,
     draw_encounter,
     escape_time,
     is_unavoidable,
+    straight_detection_state,
     time_to_sphere,
 )
 
@@ -109,41 +112,64 @@ def test_time_to_sphere_matches_stepping_the_straight_lines(name):
         )
 
 
-def test_an_object_detected_at_the_sphere_closing_fast_is_unavoidable():
-    scenario, params = draw_encounter(MODEL, "head_on", 3)
-    assert not params["unavoidable"]  # the model's encounters leave 10–20 s
-    close = dataclasses.replace(
+G = 9.81  # the model default
+
+
+def _close_head_on(speed_ratio: float = -1.0):
+    """An object 0.6 m ahead closing at 0.8 m/s; the aircraft level at 0.2 m/s along x."""
+    scenario, _ = draw_encounter(MODEL, "head_on", 3)
+    return dataclasses.replace(
         scenario,
         aircraft=dataclasses.replace(scenario.aircraft, position_ned=(0.0, 0.0, -1.0), yaw=0.0),
         object=dataclasses.replace(
             scenario.object, position_ned=(0.6, 0.0, -1.0), velocity_ned=(-0.6, 0.0, 0.0)
         ),
-    )
-    # reaches the sphere in 0.1 m / 0.8 m/s = 0.125 s; escaping needs 0.5 m off the
-    # straight path: backing off (the edge escape's −1 × cruise speed) and climbing at once
-    # give at most hypot(2 × 0.2, 0.4) m/s — more than the turning limit allows otherwise
-    assert time_to_sphere(close) == pytest.approx(0.125)
-    assert escape_time(close, 0.0) == pytest.approx(0.5 / math.hypot(0.4, 0.4))
-    assert deviation_bound(close, 1.0) == pytest.approx(math.hypot(0.4, 0.4))
-    held = dataclasses.replace(
-        close,
         vpc=dataclasses.replace(
-            close.vpc,
-            avoidance=dataclasses.replace(close.vpc.avoidance, edge_escape_speed_ratio=1.0),
+            scenario.vpc,
+            avoidance=dataclasses.replace(
+                scenario.vpc.avoidance, edge_escape_speed_ratio=speed_ratio
+            ),
         ),
-    )  # speed held: only turning moves it sideways, slower than hypot(v, v_z) at once
-    assert 0.5 / math.hypot(0.2, 0.4) < escape_time(held, 0.0) < 0.5 / 0.4
-    assert _params_unavoidable(close)
+    )
 
 
-def _params_unavoidable(scenario) -> bool:
-    cpa, cpa_time = cpa_no_avoid(scenario)
-    params = {
-        "time_to_sphere_s": time_to_sphere(scenario),
-        "cpa_no_avoid_time_s": cpa_time,
-        "escape_time_s": escape_time(scenario, cpa),
-    }
-    return is_unavoidable(scenario, params, scenario.sensor.delay_s)
+def _ramp(speed: float, accel: float, t: np.ndarray) -> np.ndarray:
+    """Distance after t from rest, accelerating at ``accel`` up to ``speed`` (written out)."""
+    t_full = speed / accel
+    return np.where(t < t_full, 0.5 * accel * t**2, speed * t - speed**2 / (2 * accel))
+
+
+def test_the_acceleration_limits_written_out():
+    """Thrust 0.8–1.2 m g, tilt ≤ 25° in pitch and roll, drag 0.3/s at the largest air
+    speed (2 × 0.2 m/s across, 0.4 m/s vertically; no wind)."""
+    scenario = _close_head_on()
+    tan = math.tan(math.radians(25.0))
+    a_h, a_z = acceleration_limits(scenario)
+    assert scenario.vpc.model.gravity_mps2 == pytest.approx(G)
+    assert a_h == pytest.approx(1.2 * G * math.hypot(tan, tan / math.cos(math.radians(25))) + 0.12)
+    assert a_z == pytest.approx(0.2 * G + 0.12)
+
+
+def test_an_object_detected_at_the_sphere_closing_fast_is_unavoidable():
+    scenario, params = draw_encounter(MODEL, "head_on", 3)
+    assert not params["unavoidable"]  # the model's encounters leave 10–20 s
+    close = _close_head_on()
+    # reaches the sphere in 0.1 m / 0.8 m/s = 0.125 s; escaping needs 0.5 m off the
+    # straight path: backing off (the edge escape's −1 × cruise speed, 2v away from the
+    # straight path) and climbing at once, each reached at its acceleration limit
+    a_h, a_z = acceleration_limits(close)
+    t = np.linspace(0.01, 2.0, 200)
+    written = np.hypot(_ramp(0.4, a_h, t), _ramp(0.4, a_z, t))
+    bound = deviation_bound(close, t)
+    assert np.all(bound >= written - 1e-9) and np.all(bound <= written + 2e-3)
+    grid = np.linspace(0.0, 3.0, 300_001)
+    first = grid[np.argmax(np.hypot(_ramp(0.4, a_h, grid), _ramp(0.4, a_z, grid)) >= 0.5)]
+    assert time_to_sphere(close) == pytest.approx(0.125)
+    assert escape_time(close, 0.0) == pytest.approx(first, abs=3e-3)
+    held = _close_head_on(speed_ratio=1.0)
+    # speed held: only turning moves it sideways; climbing alone takes 0.5/v_z + v_z/(2 a_z)
+    assert 0.5 / math.hypot(0.2, 0.4) < escape_time(held, 0.0) < 0.5 / 0.4 + 0.4 / (2 * a_z)
+    assert is_unavoidable(close, straight_detection_state(close, close.sensor.delay_s))
 
 
 def _deviation(
@@ -166,27 +192,43 @@ def _piecewise(rng, lo: float, hi: float, steps: int) -> np.ndarray:
     return np.repeat(rng.uniform(lo, hi, len(lengths)), lengths)
 
 
+def _slew(target: np.ndarray, start: float, max_step: float) -> np.ndarray:
+    """``target`` followed with a bounded change per step (an acceleration limit)."""
+    out, value = np.empty_like(target), start
+    for k, wanted in enumerate(target):
+        value += float(np.clip(wanted - value, -max_step, max_step))
+        out[k] = value
+    return out
+
+
 @pytest.mark.parametrize("slowest", [-1.0, 0.0, 1.0])  # back off, stop, speed held
 def test_no_manoeuvre_inside_the_envelope_beats_the_deviation_bound(slowest):
-    """The escape time is a lower bound only if no flyable manoeuvre gets further off the
-    straight path than ``deviation_bound``: random piecewise-constant speeds (r·v … v),
-    yaw rates and vertical speeds inside the bounds, and the hardest ones held, each
-    checked all along; the hardest one meets the bound."""
+    """The verdict is a lower bound only if no flyable manoeuvre gets further off the
+    straight path than ``deviation_bound``: random piecewise-constant speed (r·v … v) and
+    vertical-speed targets reached at the acceleration limits, random yaw rates inside the
+    bounds, and the hardest ones, each checked all along; the hardest meets the bound."""
     scenario, _ = draw_encounter(MODEL, "head_on", 0)
     avoidance = dataclasses.replace(scenario.vpc.avoidance, edge_escape_speed_ratio=slowest)
     scenario = dataclasses.replace(
         scenario, vpc=dataclasses.replace(scenario.vpc, avoidance=avoidance)
     )
     bounds, v = scenario.vpc.bounds, scenario.aircraft.forward_speed_mps
+    a_h, a_z = acceleration_limits(scenario)
     dt, steps = 0.005, 1600  # 8 s: beyond the half turn at 0.8 rad/s (3.9 s)
-    bound = np.array([deviation_bound(scenario, dt * k) for k in range(1, steps + 1)])
+    bound = deviation_bound(scenario, dt * np.arange(1, steps + 1))
+    # speed changes leave room for the turn's own acceleration (v ω ≤ 0.16 m/s²)
+    speed_step, climb_step = (a_h - v * bounds.yaw_rate_cmd_max) * dt, a_z * dt
     rng = np.random.default_rng(7)
     ones = np.ones(steps)
-    hardest = (slowest * v * ones, bounds.yaw_rate_cmd_max * ones, -bounds.v_z_max * ones)
-    manoeuvres = [hardest, (v * ones, bounds.yaw_rate_cmd_max * ones, 0.0 * ones)]
+
+    def flown(speeds, yaw, v_downs):
+        return _slew(speeds, v, speed_step), yaw, _slew(v_downs, 0.0, climb_step)
+
+    hardest = flown(slowest * v * ones, bounds.yaw_rate_cmd_max * ones, -bounds.v_z_max * ones)
+    manoeuvres = [hardest, flown(v * ones, bounds.yaw_rate_cmd_max * ones, 0.0 * ones)]
     for _ in range(60):
         manoeuvres.append(
-            (
+            flown(
                 _piecewise(rng, slowest * v, v, steps),
                 _piecewise(rng, bounds.yaw_rate_cmd_min, bounds.yaw_rate_cmd_max, steps),
                 _piecewise(rng, bounds.v_z_min, bounds.v_z_max, steps),
@@ -236,21 +278,40 @@ def test_a_campaign_encounter_is_flown_to_its_end_not_4_s_past_resume():
     assert result.series["t"][-1] == pytest.approx(scenario.duration_s, abs=0.05)
 
 
+def _detected_at(distance: float, closing: float) -> DetectionState:
+    """Straight ahead at ``distance``, closing at ``closing`` m/s, the sphere not yet broken."""
+    return DetectionState(0.0, (distance, 0.0, 0.0), (-closing, 0.0, 0.0), distance)
+
+
 def test_the_verdict_follows_the_first_detection():
-    """Unavoidable iff the first detection comes once the object is in the sphere, or less
-    than the escape time before the closest approach (the boundaries written out)."""
-    scenario, params = draw_encounter(MODEL, "crossing_left", 11)
-    closest, needed = params["cpa_no_avoid_time_s"], params["escape_time_s"]
-    into_sphere = params["time_to_sphere_s"]  # (the virtual point sees from t = 0)
-    assert 0.0 < needed < closest - into_sphere  # this one enters the sphere in time to act
-    assert not is_unavoidable(scenario, params, 0.0)
-    assert not is_unavoidable(scenario, params, into_sphere - 0.01)
-    assert is_unavoidable(scenario, params, into_sphere)  # already inside
-    assert is_unavoidable(scenario, params, math.inf)  # never seen
-    late = dataclasses.replace(scenario, object=dataclasses.replace(scenario.object))
-    params_late = {**params, "time_to_sphere_s": math.inf}  # (a sphere never entered)
-    assert not is_unavoidable(late, params_late, closest - needed - 0.01)
-    assert is_unavoidable(late, params_late, closest - needed + 0.01)
+    """None, a sphere broken before it, or a detection inside it: unavoidable. Head-on at
+    0.8 m/s (faster than the aircraft can get off its path) the closest approach decides:
+    avoidable iff detected at least the escape time before it."""
+    close = _close_head_on()
+    assert is_unavoidable(close, None)  # never seen
+    assert is_unavoidable(close, DetectionState(0.0, (0.6, 0, 0), (-0.8, 0, 0), 0.45))
+    assert is_unavoidable(close, _detected_at(0.45, 0.8))  # already inside
+    needed = escape_time(close, 0.0)
+    assert not is_unavoidable(close, _detected_at(0.8 * (needed + 0.01), 0.8))
+    assert is_unavoidable(close, _detected_at(0.8 * (needed - 0.01), 0.8))
+
+
+def test_a_slow_closer_detected_at_the_sphere_is_unavoidable_before_its_closest_approach():
+    """A static object dead ahead, the aircraft at 0.2 m/s, speed held (no backing off): the
+    closest approach is 2.5 s away — over a second more than the escape time — but from a detection δ outside
+    the sphere the object comes in at 0.2 m/s while the climb only starts at a_z: it is
+    unavoidable unless δ ≥ max_τ (v τ − D(τ)), D written out (climb ramp, turn
+    (4v/ω)(1 − cos(ωτ/2)))."""
+    held = _close_head_on(speed_ratio=1.0)
+    v, omega = 0.2, held.vpc.bounds.yaw_rate_cmd_max
+    _, a_z = acceleration_limits(held)
+    tau = np.linspace(0.0, 1.0, 100_001)
+    written = np.hypot((4 * v / omega) * (1 - np.cos(omega * tau / 2)), _ramp(0.4, a_z, tau))
+    margin = float(np.max(v * tau - written))  # ≈ 1 cm
+    assert 0.005 < margin < 0.02
+    assert escape_time(held, 0.0) < 0.5 / v - 1.0  # by the closest approach: a second spare
+    assert is_unavoidable(held, _detected_at(0.5 + margin - 0.003, v))
+    assert not is_unavoidable(held, _detected_at(0.5 + margin + 0.003, v))
 
 
 @pytest.mark.parametrize("name", ["head_on", "crossing_left", "static"])

@@ -207,7 +207,9 @@ def test_unavoidable_encounters_are_counted_apart_from_the_avoidable_violations(
 
 def test_the_unavoidable_verdict_is_taken_from_the_runs_first_detection(model):
     """The row's first detection is the run's first measured feature, and the verdict is
-    is_unavoidable's on it; a rig that never sees the object is outside coverage."""
+    is_unavoidable's on the run's state then: the relative position the series' one, the
+    relative velocity its finite difference; a rig that never sees the object is outside
+    coverage."""
     from spherical_vpc_ros.sim.closed_loop import run_scenario
     from spherical_vpc_ros.sim.encounters import draw_encounter, is_unavoidable
 
@@ -219,11 +221,24 @@ def test_the_unavoidable_verdict_is_taken_from_the_runs_first_detection(model):
     for class_name, seed in (("head_on", 0), ("crossing_left", 1)):
         row = run_encounter(forward, EncounterTask(seed, class_name, seed))
         scenario, params = draw_encounter(forward, class_name, seed)
-        series = run_scenario(scenario).series
+        result = run_scenario(scenario)
+        series = result.series
         seen = np.flatnonzero(np.isfinite(series["sigma_meas"]))
         first = float(series["t"][seen[0]]) if len(seen) else math.inf
         assert row["first_detection_s"] == pytest.approx(first)
-        assert row["unavoidable"] is is_unavoidable(scenario, params, first)
+        detection = montecarlo.run_detection_state(result)
+        assert detection is not None and detection.time_s == pytest.approx(first)
+        k = int(seen[0])
+        relative = np.column_stack(
+            [series[f"object_{axis}"] - series[axis] for axis in ("north", "east", "down")]
+        )
+        assert np.linalg.norm(detection.relative_position) == pytest.approx(series["range"][k])
+        before = max(k - 1, 0)  # (a detection in the first sample: a forward difference)
+        dt = series["t"][k + 1] - series["t"][before]
+        finite_difference = (relative[k + 1] - relative[before]) / dt
+        assert np.allclose(detection.relative_velocity, finite_difference, atol=0.02)
+        assert detection.closest_before_m == pytest.approx(float(series["range"][: k + 1].min()))
+        assert row["unavoidable"] is is_unavoidable(scenario, detection)
         assert row["outside_coverage"] is (not first < params["cpa_no_avoid_time_s"])
 
 
@@ -233,15 +248,11 @@ def test_a_run_without_a_detection_is_unavoidable_whatever_the_geometry_says(mod
     though the straight-line geometry expected it in view from the start."""
     from spherical_vpc_ros.sim.encounters import draw_encounter
 
-    outcome = montecarlo.encounter_outcome
     task = EncounterTask(0, "head_on", 0)
     seen = run_encounter(model, task)
-    monkeypatch.setattr(
-        montecarlo,
-        "encounter_outcome",
-        lambda result: {**outcome(result), "first_detection_s": math.inf},
-    )
+    monkeypatch.setattr(montecarlo, "run_detection_state", lambda result: None)
     unseen = run_encounter(model, task)
+    assert unseen["first_detection_s"] == math.inf
     _, params = draw_encounter(model, "head_on", 0)
     assert not params["unavoidable"] and not seen["unavoidable"]
     assert unseen["unavoidable"] and unseen["outside_coverage"]

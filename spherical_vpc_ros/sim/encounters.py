@@ -20,6 +20,7 @@ import numpy as np
 import yaml
 
 from spherical_vpc_ros.core.errors import ConfigError
+from spherical_vpc_ros.sim.plant import PlantParameters
 from spherical_vpc_ros.sim.scenario import (
     AircraftInit,
     CameraSpec,
@@ -158,7 +159,8 @@ def _rigs(data: Any) -> dict[str, tuple[CameraSpec, ...]]:
     return rigs
 
 
-def _triple(vector: np.ndarray) -> tuple[float, float, float]:
+def as_triple(vector: np.ndarray) -> tuple[float, float, float]:
+    """A 3-vector as a tuple of floats (frozen dataclasses hold tuples)."""
     x, y, z = (float(v) for v in vector)
     return x, y, z
 
@@ -228,57 +230,132 @@ def first_in_view(scenario: Scenario, until_s: float, step_s: float = 0.04) -> f
     return float(times[np.argmax(seen)]) if seen.any() else math.inf
 
 
-def deviation_bound(scenario: Scenario, seconds: float) -> float:
+#: Step (s) of the numerical integral in :func:`deviation_bound`.
+_BOUND_STEP_S = 0.002
+#: Step (s) on which :func:`is_unavoidable` checks the straight-line range.
+_VERDICT_STEP_S = 0.005
+
+
+def acceleration_limits(scenario: Scenario) -> tuple[float, float]:
+    """Upper bounds (m/s²) on the aircraft's (horizontal, vertical) acceleration.
+
+    Vertically the avoider's thrust bounds about hover, max |g − u_T/m| (the lateral
+    controller's tilt compensation keeps the vertical component at u_T). Horizontally the
+    largest thrust tilted to the plant's tilt limit θ in pitch and roll at once,
+    (u_T,max/m)·√(tan²θ + tan²θ/cos²θ). Both plus the drag at the largest air speed
+    (cruise speed both ways, the wind and 3σ gusts), so no flyable command beats them."""
+    m, vpc = scenario.vpc.model, scenario.vpc
+    low, high = vpc.thrust_bounds_n
+    tilt = PlantParameters.max_tilt_rad
+    tan = math.tan(tilt)
+    v = scenario.aircraft.forward_speed_mps
+    v_z = max(abs(vpc.bounds.v_z_min), abs(vpc.bounds.v_z_max))
+    wind = float(np.linalg.norm(scenario.wind.velocity_ned)) + 3.0 * scenario.wind.gust_std_mps
+    drag = scenario.wind.drag_per_s
+    horizontal = high / m.mass_kg * math.sqrt(tan**2 + (tan / math.cos(tilt)) ** 2)
+    vertical = max(m.gravity_mps2 - low / m.mass_kg, high / m.mass_kg - m.gravity_mps2)
+    return horizontal + drag * (2.0 * v + wind), vertical + drag * (v_z + wind)
+
+
+def deviation_bound(scenario: Scenario, seconds: float | np.ndarray) -> np.ndarray:
     """An upper bound (m) on how far the aircraft can be from its straight path ``seconds``
-    after it starts to manoeuvre inside the avoider's envelope: speed between r·v and v
-    (r = ``edge_escape_speed_ratio``: −1 backs off), heading turned at most ω_max (the
-    yaw-rate bound, no lag), vertical speed at most max |v_z|; no acceleration limits.
+    after it starts to manoeuvre from straight, level cruise inside the avoider's envelope:
+    speed between r·v and v (r = ``edge_escape_speed_ratio``: −1 backs off), heading turned
+    at most ω_max (the yaw-rate bound), vertical speed at most max |v_z|, and the
+    accelerations of :func:`acceleration_limits` (a_h, a_z).
 
     The velocity's difference from the straight flight's, u·e(ψ) − v·e(0), is at most
-    (v − u) + v·|e(ψ) − e(0)| ≤ (1 − r)·v + 2v·sin(min(ω_max t, π)/2) and at most 2v;
-    integrated: min(2v·t, (1 − r)·v·t + ∫₀ᵗ 2v·sin(min(ω_max s, π)/2) ds). Vertically
-    max |v_z|·t; the two are orthogonal."""
-    if seconds <= 0.0:
-        return 0.0
+    (v − u) + v·|e(ψ) − e(0)| ≤ (1 − r)·v + 2v·sin(min(ω_max s, π)/2), at most 2v, and at
+    most a_h·s (it starts at 0); vertically at most min(a_z·s, max |v_z|). Each integrated
+    over time (right Riemann sum: the integrands never decrease, so the sum is an upper
+    bound); the two are orthogonal."""
+    times = np.atleast_1d(np.asarray(seconds, dtype=float))
+    horizon = float(np.max(times, initial=0.0))
+    if horizon <= 0.0:
+        return np.zeros_like(times)
     bounds, avoidance = scenario.vpc.bounds, scenario.vpc.avoidance
     v = scenario.aircraft.forward_speed_mps
     slowest = avoidance.edge_escape_speed_ratio if avoidance.edge_escape_altitude_m > 0 else 1.0
     omega = max(abs(bounds.yaw_rate_cmd_min), abs(bounds.yaw_rate_cmd_max))
     v_z = max(abs(bounds.v_z_min), abs(bounds.v_z_max))
-    turning = min(seconds, math.pi / omega)  # until the heading has turned half round
-    turn = 4.0 * v / omega * (1.0 - math.cos(omega * turning / 2.0))
-    turn += 2.0 * v * (seconds - turning)  # then at most 2v away from the old path
-    horizontal = min(2.0 * v * seconds, (1.0 - slowest) * v * seconds + turn)  # r ≤ 1
-    return math.hypot(horizontal, v_z * seconds)
+    a_h, a_z = acceleration_limits(scenario)
+    s = _BOUND_STEP_S * np.arange(1, math.ceil(horizon / _BOUND_STEP_S) + 2)
+    turned = 2.0 * v * np.sin(np.minimum(omega * s, math.pi) / 2.0)
+    horizontal_speed = np.minimum.reduce(
+        [a_h * s, np.full_like(s, 2.0 * v), (1.0 - slowest) * v + turned]
+    )
+    vertical_speed = np.minimum(a_z * s, v_z)
+    grid = np.concatenate(([0.0], s))
+    horizontal = np.concatenate(([0.0], np.cumsum(horizontal_speed) * _BOUND_STEP_S))
+    vertical = np.concatenate(([0.0], np.cumsum(vertical_speed) * _BOUND_STEP_S))
+    # at the next grid time or later: never under the integral at ``times``
+    index = np.minimum(np.ceil(times / _BOUND_STEP_S - 1e-9).astype(int), len(grid) - 1)
+    index = np.maximum(index, 0)
+    return np.where(times > 0.0, np.hypot(horizontal[index], vertical[index]), 0.0)
 
 
 def escape_time(scenario: Scenario, cpa_m: float) -> float:
     """A lower bound on the time the aircraft needs, from the moment it can first react, to
-    keep the sphere: the least time after which ``deviation_bound`` reaches the gap R − CPA.
-    The aircraft must be that far off its straight path at the closest approach
-    (|r_cpa − d| ≥ R needs |d| ≥ R − |r_cpa|), whatever it does."""
+    be far enough off its straight path at the closest approach: the least time after
+    which ``deviation_bound`` reaches the gap R − CPA (|r_cpa − d| ≥ R needs
+    |d| ≥ R − |r_cpa|). :func:`is_unavoidable` asks the same at every instant."""
     gap = max(0.0, scenario.object.safety_radius_m - cpa_m)
-    lo, hi = 0.0, 1.0
-    while deviation_bound(scenario, hi) < gap:
-        lo, hi = hi, 2.0 * hi
-    for _ in range(60):  # bisection: the bound increases with time
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if deviation_bound(scenario, mid) < gap else (lo, mid)
-    return hi
+    if gap == 0.0:
+        return 0.0
+    hi = 1.0
+    while float(deviation_bound(scenario, hi)[0]) < gap:
+        hi *= 2.0
+    times = np.arange(0.0, hi + _BOUND_STEP_S, _BOUND_STEP_S)
+    reached = np.flatnonzero(deviation_bound(scenario, times) >= gap)
+    return float(times[reached[0]])
 
 
-def is_unavoidable(scenario: Scenario, params: dict[str, Any], first_detection_s: float) -> bool:
-    """Does physics leave no escape, given when the avoider first had a detection (run time,
-    s; inf: none before the closest approach)? Yes if that came once the object was inside
-    the sphere, or later than ``escape_time_s`` before the closest approach of the straight
-    lines. Until its first detection every avoider flies the same cruise, so this depends
-    on the encounter and the sensor (coverage, delay, missed detections), not on the
-    avoidance."""
-    into_sphere = _sensing_from(scenario) + params["time_to_sphere_s"]
-    closest = params["cpa_no_avoid_time_s"]
-    if first_detection_s >= min(into_sphere, closest):
+@dataclass(frozen=True)
+class DetectionState:
+    """The encounter when the avoider first had a detection: object − aircraft position
+    (m) and velocity (m/s), world NED, and the least range before it (m)."""
+
+    time_s: float
+    relative_position: tuple[float, float, float]
+    relative_velocity: tuple[float, float, float]
+    closest_before_m: float
+
+
+def straight_detection_state(scenario: Scenario, time_s: float) -> DetectionState | None:
+    """The :class:`DetectionState` at run time ``time_s`` if both had flown straight on
+    from the start (None for no detection: ``time_s`` infinite)."""
+    if not math.isfinite(time_s):
+        return None
+    r0, v_rel = _straight_relative_motion(scenario)
+    start = min(_sensing_from(scenario), time_s)
+    times = np.append(np.arange(start, time_s, _VERDICT_STEP_S), time_s)
+    closest = float(np.min(np.linalg.norm(r0 + np.outer(times, v_rel), axis=1)))
+    return DetectionState(time_s, as_triple(r0 + v_rel * time_s), as_triple(v_rel), closest)
+
+
+def is_unavoidable(scenario: Scenario, detection: DetectionState | None) -> bool:
+    """Does physics leave no escape from the avoider's first detection on? Yes if there was
+    none, if the sphere was broken before it, or if at some instant τ after it the object,
+    both flying straight on, would be closer than R by more than the aircraft can be off
+    its straight path by then: |r(τ)| < R − deviation_bound(τ) (|r(τ) − d(τ)| ≥ R needs
+    |d(τ)| ≥ R − |r(τ)|). Until its first detection every avoider flies the same cruise,
+    so this depends on the encounter and the sensor (coverage, delay, missed detections),
+    not on the avoidance."""
+    if detection is None:
         return True
-    return closest - first_detection_s < params["escape_time_s"]
+    radius = scenario.object.safety_radius_m
+    if detection.closest_before_m < radius:
+        return True
+    r0, v_rel = np.array(detection.relative_position), np.array(detection.relative_velocity)
+    # inside the sphere while |r0 + v τ| < R: between the roots of a τ² + b τ + c = 0
+    a, b, c = float(v_rel @ v_rel), 2.0 * float(r0 @ v_rel), float(r0 @ r0) - radius**2
+    disc = b * b - 4 * a * c
+    if a == 0.0 or disc <= 0.0 or b >= 0.0:
+        return c < 0.0  # it never comes in (or is in the sphere already)
+    enter, leave = (-b - math.sqrt(disc)) / (2 * a), (-b + math.sqrt(disc)) / (2 * a)
+    taus = np.append(np.arange(max(0.0, enter), leave, _VERDICT_STEP_S), leave)
+    needed = radius - np.linalg.norm(r0 + np.outer(taus, v_rel), axis=1)
+    return bool(np.any(needed > deviation_bound(scenario, taus)))
 
 
 def draw_encounter(
@@ -326,11 +403,11 @@ def draw_encounter(
         # The whole duration: a run ended 4 s after RESUME (the scenario default) would not
         # see an object still closing then — on the return to the old course, or after.
         stop_after_resume_s=None,
-        aircraft=AircraftInit(_triple(start), float(heading), v_a),
+        aircraft=AircraftInit(as_triple(start), float(heading), v_a),
         object=replace(
             ObjectSpec(),
-            position_ned=_triple(object_start),
-            velocity_ned=_triple(v_o),
+            position_ned=as_triple(object_start),
+            velocity_ned=as_triple(v_o),
             safety_radius_m=model.safety_radius_m,
         ),
         sensor=replace(
@@ -373,5 +450,7 @@ def draw_encounter(
         "outside_coverage": bool(math.isinf(seen)),
     }
     first_image = sensing_from + seen + scenario.sensor.delay_s
-    params["unavoidable"] = is_unavoidable(scenario, params, first_image)
+    params["unavoidable"] = is_unavoidable(
+        scenario, straight_detection_state(scenario, first_image)
+    )
     return scenario, params

@@ -35,7 +35,13 @@ from spherical_vpc_ros.sim.closed_loop import (
     object_offsets,
     run_scenario,
 )
-from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter, is_unavoidable
+from spherical_vpc_ros.sim.encounters import (
+    DetectionState,
+    EncounterModel,
+    as_triple,
+    draw_encounter,
+    is_unavoidable,
+)
 from spherical_vpc_ros.sim.scenario import Scenario
 
 #: Columns that measure this machine, not the encounter: excluded when comparing runs.
@@ -83,16 +89,40 @@ def run_encounter(
         result = run_scenario(scenario, solver=solver)
         row.update(encounter_outcome(result))
         # Physics' verdict from the run's first detection (sim.encounters.is_unavoidable):
-        # whether the rig saw the object, and when, is known exactly only from the run.
+        # whether the rig saw the object, when, and where the aircraft then was, is known
+        # exactly only from the run.
         detected = row["first_detection_s"]
         row["outside_coverage"] = not detected < params["cpa_no_avoid_time_s"]
-        row["unavoidable"] = is_unavoidable(scenario, params, detected)
+        row["unavoidable"] = is_unavoidable(scenario, run_detection_state(result))
         row["error"] = ""
     except Exception as error:  # one broken encounter must not end a campaign: record it
         row.update(_failed_outcome())
         row["error"] = f"{type(error).__name__}: {error}"[:500]
     row["wall_time_s"] = time.perf_counter() - start
     return row
+
+
+def run_detection_state(result: SimulationResult) -> DetectionState | None:
+    """The run's true state at its first detection (None: the avoider had none)."""
+    s = result.series
+    seen = np.flatnonzero(np.isfinite(s["sigma_meas"]))
+    if not len(seen):
+        return None
+    k = int(seen[0])
+    yaw = float(s["yaw"][k])
+    c, n = math.cos(yaw), math.sin(yaw)
+    forward, lateral = float(s["v_forward_true"][k]), float(s["v_lateral_true"][k])
+    aircraft_velocity = np.array([c * forward - n * lateral, n * forward + c * lateral])
+    aircraft_velocity = np.append(aircraft_velocity, float(s["v_down_true"][k]))
+    aircraft = np.array([s["north"][k], s["east"][k], s["down"][k]])
+    obj = np.array([s["object_north"][k], s["object_east"][k], s["object_down"][k]])
+    relative_velocity = np.array(result.scenario.object.velocity_ned) - aircraft_velocity
+    return DetectionState(
+        float(s["t"][k]),
+        as_triple(obj - aircraft),
+        as_triple(relative_velocity),
+        float(np.min(s["range"][: k + 1])),
+    )
 
 
 def run_batch(
@@ -114,10 +144,10 @@ def encounter_outcome(result: SimulationResult) -> dict[str, Any]:
     avoiding = np.isin(s["mode"], [MODE_CODES[Mode.AVOID], MODE_CODES[Mode.HOLD]])
     events = [name for _, name in result.events]
     cost, safe = _stop_decision_samples(result)
-    seen = np.flatnonzero(np.isfinite(s["sigma_meas"]))
+    detection = run_detection_state(result)
     return {
         # run time (s) the avoider had its first detection; inf: none
-        "first_detection_s": float(s["t"][seen[0]]) if len(seen) else math.inf,
+        "first_detection_s": math.inf if detection is None else detection.time_s,
         "min_range_m": m["min_range_m"],
         "min_range_time_s": m["min_range_time_s"],
         "safety_radius_m": m["safety_radius_m"],
