@@ -151,7 +151,7 @@ def test_the_acceleration_limits_written_out():
 
 
 def test_an_object_detected_at_the_sphere_closing_fast_is_unavoidable():
-    scenario, params = draw_encounter(MODEL, "head_on", 3)
+    _, params = draw_encounter(MODEL, "head_on", 3)
     assert not params["unavoidable"]  # the model's encounters leave 10–20 s
     close = _close_head_on()
     # reaches the sphere in 0.1 m / 0.8 m/s = 0.125 s; escaping needs 0.5 m off the
@@ -297,11 +297,11 @@ def test_the_verdict_follows_the_first_detection():
 
 
 def test_a_slow_closer_detected_at_the_sphere_is_unavoidable_before_its_closest_approach():
-    """A static object dead ahead, the aircraft at 0.2 m/s, speed held (no backing off): the
-    closest approach is 2.5 s away — over a second more than the escape time — but from a detection δ outside
-    the sphere the object comes in at 0.2 m/s while the climb only starts at a_z: it is
-    unavoidable unless δ ≥ max_τ (v τ − D(τ)), D written out (climb ramp, turn
-    (4v/ω)(1 − cos(ωτ/2)))."""
+    """A static object dead ahead, the aircraft at 0.2 m/s, speed held (no backing off):
+    the closest approach is 2.5 s away — over a second more than the escape time — but
+    from a detection δ outside the sphere the object comes in at 0.2 m/s while the climb
+    only starts at a_z: it is unavoidable unless δ ≥ max_τ (v τ − D(τ)), D written out
+    (climb ramp, turn (4v/ω)(1 − cos(ωτ/2)))."""
     held = _close_head_on(speed_ratio=1.0)
     v, omega = 0.2, held.vpc.bounds.yaw_rate_cmd_max
     _, a_z = acceleration_limits(held)

@@ -81,6 +81,65 @@ def test_anti_windup_limits_integrator_and_overshoot():
 def test_bad_lqri_settings_are_refused():
     with pytest.raises(ConfigError, match=r"lqri\.r_command"):
         LqriSettings(r_command=0.0)
+    with pytest.raises(ConfigError, match=r"lqri\.reference_time_constant_s"):
+        LqriSettings(reference_time_constant_s=-0.1)
+    for fraction in (0.0, 1.5, math.nan):
+        with pytest.raises(ConfigError, match=r"lqri\.feedforward_tilt_fraction"):
+            LqriSettings(feedforward_tilt_fraction=fraction)
+
+
+def _written_reference_model(settings: LqriSettings, b: float, v0: float, ref: float, n: int):
+    """The reference model written out: a first-order lag, its change per sample at most
+    fraction × max tilt × |b| × Ts."""
+    Ts, tau = settings.sample_time_s, settings.reference_time_constant_s
+    limit = settings.feedforward_tilt_fraction * settings.max_tilt_rad * abs(b) * Ts
+    model = [v0]
+    for _ in range(n):
+        change = (ref - model[-1]) * (1 - math.exp(-Ts / tau))
+        model.append(model[-1] + max(-limit, min(limit, change)))
+    return np.array(model)
+
+
+@pytest.mark.parametrize("b, v0, ref", [(-G, 0.2, -0.2), (G, 0.0, 0.3), (-G, -0.1, 0.05)])
+def test_a_speed_change_follows_the_reference_model_on_the_exact_model(b, v0, ref):
+    """On the model the gains are designed for (v̇ = b u, zero-order hold) the feed-forward
+    alone flies the reference model: the speed is the written-out model's at every sample
+    and the feedback never acts (error 0); its tilt stays within the fraction of the limit."""
+    settings = LqriSettings()
+    axis = LqriAxis(b, settings)
+    assert axis.step(v0, v0) == 0.0  # flying steadily at v0 (the model starts there)
+    Ts, v, speeds, tilts = settings.sample_time_s, v0, [v0], []
+    for _ in range(40):
+        u = axis.step(v, ref)
+        v += b * u * Ts
+        speeds.append(v)
+        tilts.append(u)
+    assert np.allclose(speeds, _written_reference_model(settings, b, v0, ref, 40), atol=1e-12)
+    assert max(abs(t) for t in tilts) <= settings.feedforward_tilt_fraction * settings.max_tilt_rad
+    assert abs(speeds[-1] - ref) < 1e-3 and axis.integral == pytest.approx(0.0, abs=1e-12)
+    # the reference as a step (the feedback's own pace) is slower: 0.2 s in, further off
+    step = LqriAxis(b, LqriSettings(reference_time_constant_s=0.0))
+    v_step = v0
+    step.step(v0, v0)
+    for _ in range(5):
+        v_step += b * step.step(v_step, ref) * Ts
+    assert abs(speeds[5] - ref) < 0.6 * abs(v_step - ref)
+
+
+def test_in_steady_flight_the_feed_forward_changes_nothing():
+    """A constant reference: the same noisy speeds give the same commands with the reference
+    model as without it (the feedback gains, and so the noise in the attitude, unchanged)."""
+    rng = np.random.default_rng(3)
+    speeds = 0.2 + 0.01 * rng.standard_normal(200)
+    shaped, plain = (
+        LqriAxis(-G, LqriSettings()),
+        LqriAxis(-G, LqriSettings(reference_time_constant_s=0.0)),
+    )
+    shaped.step(0.2, 0.2)  # the model starts at the speed, here the reference
+    plain.step(0.2, 0.2)
+    a = [shaped.step(v, 0.2) for v in speeds]
+    b = [plain.step(v, 0.2) for v in speeds]
+    assert np.allclose(a, b, atol=1e-15)
 
 
 def test_tilt_compensation():

@@ -9,6 +9,16 @@ LQR (scipy's DARE) of the zero-order-hold augmented model at the controller's sa
 
 Anti-windup: the integrator is frozen while the command saturates in the direction that
 would deepen the saturation (conditional integration).
+
+Reference feed-forward (two degrees of freedom): a new speed reference is not handed to
+the feedback as a step. A first-order reference model (time constant
+``reference_time_constant_s``, its change per sample limited to what
+``feedforward_tilt_fraction`` of the tilt limit can accelerate) moves towards it; the
+feedback regulates the speed about the model's, and the model's acceleration a is commanded
+at once as the tilt u = a / b. The feedback gains — and so what velocity-estimate noise does
+to the attitude in steady flight — are unchanged; a reference change (a stop, backing off) is
+flown at up to that acceleration instead of at the feedback's pace (≈ 1.2 m/s² for a 0.4 m/s
+step at the default weights). ``reference_time_constant_s`` = 0 turns it off.
 """
 
 from __future__ import annotations
@@ -35,12 +45,20 @@ class LqriSettings:
     r_command: float = 20.0  # weight on u², 1/rad²
     max_tilt_rad: float = math.radians(15.0)
     sample_time_s: float = 0.04
+    reference_time_constant_s: float = 0.1  # reference model; 0: the reference as a step
+    feedforward_tilt_fraction: float = 0.8  # of max_tilt_rad, for the model's acceleration
 
     def __post_init__(self) -> None:
         for name in ("q_velocity", "q_integral", "r_command", "max_tilt_rad", "sample_time_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ConfigError(f"lqri.{name} = {value!r}: allowed > 0")
+        tau = self.reference_time_constant_s
+        if not (math.isfinite(tau) and tau >= 0):
+            raise ConfigError(f"lqri.reference_time_constant_s = {tau!r}: allowed >= 0")
+        fraction = self.feedforward_tilt_fraction
+        if not (math.isfinite(fraction) and 0 < fraction <= 1):
+            raise ConfigError(f"lqri.feedforward_tilt_fraction = {fraction!r}: allowed (0, 1]")
 
 
 def augmented_model(input_gain: float, sample_time_s: float) -> tuple[FloatArray, FloatArray]:
@@ -80,15 +98,33 @@ class LqriAxis:
         self._k_error, self._k_integral = (float(k) for k in self.gain[0])
         self.integral = 0.0
         self.saturated = False
+        self.model_velocity: float | None = None  # the reference model's speed (m/s)
 
     def reset(self) -> None:
-        """Zero the integrator."""
+        """Zero the integrator; the reference model starts again at the next reference."""
         self.integral = 0.0
+        self.model_velocity = None
+
+    def _reference_model(self, reference: float) -> tuple[float, float]:
+        """(speed the feedback regulates about now, feed-forward tilt for this sample). The
+        model starts at the first reference (first sample, after a reset), as the plain
+        LQRI would: a speed estimate just started is not trusted to shape anything."""
+        s = self.settings
+        if s.reference_time_constant_s == 0.0:
+            return reference, 0.0
+        current = reference if self.model_velocity is None else self.model_velocity
+        Ts = s.sample_time_s
+        step = (reference - current) * (1.0 - math.exp(-Ts / s.reference_time_constant_s))
+        largest = s.feedforward_tilt_fraction * s.max_tilt_rad * abs(self.input_gain) * Ts
+        step = min(max(step, -largest), largest)
+        self.model_velocity = current + step
+        return current, step / Ts / self.input_gain  # v̇ = b u  →  u = a / b
 
     def step(self, velocity: float, reference: float) -> float:
         """Tilt command for this sample; then integrate the error (unless winding up)."""
-        error = velocity - reference
-        raw = -(self._k_error * error + self._k_integral * self.integral)  # u = −K [e, z]
+        target, feed_forward = self._reference_model(reference)
+        error = velocity - target
+        raw = feed_forward - (self._k_error * error + self._k_integral * self.integral)
         limit = self.settings.max_tilt_rad
         command = min(max(raw, -limit), limit)
         self.saturated = command != raw

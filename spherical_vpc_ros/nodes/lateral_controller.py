@@ -74,6 +74,18 @@ DOCS: dict[str, Doc] = {
     "r_command": ("1/rad^2", "LQR weight on the tilt command", 1e-9, 1e6),
     "max_tilt_rad": ("rad", "pitch/roll command limit (anti-windup engages there)", 0.01, 1.0),
     "sample_time_s": ("s", "controller sample time (the VPC's Ts)", 1e-3, 1.0),
+    "reference_time_constant_s": (
+        "s",
+        "reference model a new speed reference is flown along (with feed-forward); 0: a step",
+        0.0,
+        10.0,
+    ),
+    "feedforward_tilt_fraction": (
+        "",
+        "share of max_tilt_rad the reference model's acceleration may take",
+        0.01,
+        1.0,
+    ),
 }
 NODE_SPECS = [
     ParamSpec("mass_kg", DEFAULT_MASS_KG, "mass (hover thrust = m g)", "kg", 0.01, 100.0),

@@ -59,7 +59,7 @@ def _group_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "violations": violations,
         "violation_rate": violations / n if n else None,
         "violation_rate_95ci": [low, high],
-        # Unavoidable encounters (sim.encounters.escape_time) apart: still in the totals.
+        # Unavoidable encounters (sim.encounters.is_unavoidable) apart: still in the totals.
         "unavoidable": n - len(avoidable),
         "unavoidable_violations": violations - avoidable_violations,
         "avoidable_violations": avoidable_violations,
@@ -223,10 +223,11 @@ def _markdown(stats: dict[str, Any], title: str, with_roc: bool) -> str:
         f"# {title}",
         "",
         "Violations: minimum range inside the safety sphere; interval: exact 95 % "
-        "(Clopper–Pearson). Miss distance = minimum range over the run. Unavoidable: the "
-        "run's first detection came with the object inside the sphere, or too late to get "
-        "R − CPA off the straight path by the closest approach inside the avoider's "
-        "envelope (sim.encounters.escape_time); counted in the violations, and apart.",
+        "(Clopper–Pearson). Miss distance = minimum range over the run. Unavoidable: no "
+        "detection, the sphere broken before the first, or from the run's state then the "
+        "object, both flying straight on, at some instant closer than R by more than the "
+        "aircraft can be off its path by then inside the avoider's envelope and acceleration "
+        "limits (sim.encounters.is_unavoidable); counted in the violations, and apart.",
         "",
         "| class | runs | violations | rate [95 % CI] | unavoidable (violated) | "
         "avoidable violations [95 % CI] | miss min / p5 / median (m) | "
