@@ -290,6 +290,9 @@ def test_the_verdict_follows_the_first_detection():
     close = _close_head_on()
     assert is_unavoidable(close, None)  # never seen
     assert is_unavoidable(close, DetectionState(0.0, (0.6, 0, 0), (-0.8, 0, 0), 0.45))
+    # passed through the sphere before the first detection, drawing away now: still broken
+    assert is_unavoidable(close, DetectionState(5.0, (0.8, 0, 0), (0.5, 0, 0), 0.3))
+    assert not is_unavoidable(close, DetectionState(5.0, (0.8, 0, 0), (0.5, 0, 0), 0.8))
     assert is_unavoidable(close, _detected_at(0.45, 0.8))  # already inside
     needed = escape_time(close, 0.0)
     assert not is_unavoidable(close, _detected_at(0.8 * (needed + 0.01), 0.8))
