@@ -549,7 +549,7 @@ MUTATIONS = [
     Mutation(
         "verdict_from_the_geometry_not_the_run",
         f"{PKG}/sim/montecarlo.py",
-        '        row["unavoidable"] = is_unavoidable(scenario, run_detection_state(result))',
+        '        row["unavoidable"] = is_unavoidable(scenario, detection)',
         "        pass",
         ("test/test_montecarlo.py",),
     ),

@@ -194,19 +194,29 @@ def cpa_no_avoid(scenario: Scenario) -> tuple[float, float]:
     return float(np.linalg.norm(r0 + v_rel * t)), t
 
 
+def _sphere_crossing(
+    r0: np.ndarray, v_rel: np.ndarray, radius: float
+) -> tuple[float, float] | None:
+    """For an object not inside the sphere (|r0| ≥ R), both flying straight on: the times
+    it enters and leaves it (the roots of |r0 + v t|² = R², a t² + b t + c = 0); None if
+    it never comes in."""
+    a, b, c = float(v_rel @ v_rel), 2.0 * float(r0 @ v_rel), float(r0 @ r0) - radius**2
+    disc = b * b - 4 * a * c
+    if a == 0.0 or disc < 0.0 or b >= 0.0:
+        return None
+    root = math.sqrt(disc)
+    return (-b - root) / (2 * a), (-b + root) / (2 * a)
+
+
 def time_to_sphere(scenario: Scenario) -> float:
     """Seconds from the first possible detection until the object, both flying straight
     on, comes inside the safety sphere (0 if already inside; inf if it never does)."""
     r0, v_rel = _straight_relative_motion(scenario, from_detection=True)
     radius = scenario.object.safety_radius_m
-    # |r0 + v t| = R: a t² + b t + c = 0
-    a, b, c = float(v_rel @ v_rel), 2.0 * float(r0 @ v_rel), float(r0 @ r0) - radius**2
-    if c <= 0.0:
+    if float(r0 @ r0) <= radius**2:
         return 0.0
-    disc = b * b - 4 * a * c
-    if a == 0.0 or disc < 0.0 or b >= 0.0:
-        return math.inf
-    return (-b - math.sqrt(disc)) / (2 * a)
+    crossing = _sphere_crossing(r0, v_rel, radius)
+    return math.inf if crossing is None else crossing[0]
 
 
 def first_in_view(scenario: Scenario, until_s: float, step_s: float = 0.04) -> float:
@@ -347,12 +357,10 @@ def is_unavoidable(scenario: Scenario, detection: DetectionState | None) -> bool
     if detection.closest_before_m < radius:
         return True
     r0, v_rel = np.array(detection.relative_position), np.array(detection.relative_velocity)
-    # inside the sphere while |r0 + v τ| < R: between the roots of a τ² + b τ + c = 0
-    a, b, c = float(v_rel @ v_rel), 2.0 * float(r0 @ v_rel), float(r0 @ r0) - radius**2
-    disc = b * b - 4 * a * c
-    if a == 0.0 or disc <= 0.0 or b >= 0.0:
-        return c < 0.0  # it never comes in (or is in the sphere already)
-    enter, leave = (-b - math.sqrt(disc)) / (2 * a), (-b + math.sqrt(disc)) / (2 * a)
+    crossing = _sphere_crossing(r0, v_rel, radius)  # (|r0| ≥ closest before ≥ R)
+    if crossing is None:
+        return False  # it never comes in
+    enter, leave = crossing
     taus = np.append(np.arange(max(0.0, enter), leave, _VERDICT_STEP_S), leave)
     needed = radius - np.linalg.norm(r0 + np.outer(taus, v_rel), axis=1)
     return bool(np.any(needed > deviation_bound(scenario, taus)))

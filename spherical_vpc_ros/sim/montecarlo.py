@@ -87,13 +87,14 @@ def run_encounter(
     row: dict[str, Any] = {"id": task.encounter_id, **params}
     try:
         result = run_scenario(scenario, solver=solver)
-        row.update(encounter_outcome(result))
+        detection = run_detection_state(result)
+        row.update(encounter_outcome(result, detection))
         # Physics' verdict from the run's first detection (sim.encounters.is_unavoidable):
         # whether the rig saw the object, when, and where the aircraft then was, is known
         # exactly only from the run.
         detected = row["first_detection_s"]
         row["outside_coverage"] = not detected < params["cpa_no_avoid_time_s"]
-        row["unavoidable"] = is_unavoidable(scenario, run_detection_state(result))
+        row["unavoidable"] = is_unavoidable(scenario, detection)
         row["error"] = ""
     except Exception as error:  # one broken encounter must not end a campaign: record it
         row.update(_failed_outcome())
@@ -132,8 +133,11 @@ def run_batch(
     return [run_encounter(model, task, base) for task in tasks]
 
 
-def encounter_outcome(result: SimulationResult) -> dict[str, Any]:
-    """The figures of one finished encounter (see the README's column table)."""
+def encounter_outcome(
+    result: SimulationResult, detection: DetectionState | None
+) -> dict[str, Any]:
+    """The figures of one finished encounter (see the README's column table);
+    ``detection``: its :func:`run_detection_state`."""
     s, m, scenario = result.series, result.metrics, result.scenario
     Ts = scenario.vpc.solver.sample_time_s
     position = np.column_stack([s["north"], s["east"], s["down"]])
@@ -144,7 +148,6 @@ def encounter_outcome(result: SimulationResult) -> dict[str, Any]:
     avoiding = np.isin(s["mode"], [MODE_CODES[Mode.AVOID], MODE_CODES[Mode.HOLD]])
     events = [name for _, name in result.events]
     cost, safe = _stop_decision_samples(result)
-    detection = run_detection_state(result)
     return {
         # run time (s) the avoider had its first detection; inf: none
         "first_detection_s": math.inf if detection is None else detection.time_s,
