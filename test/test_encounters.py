@@ -10,18 +10,22 @@ import numpy as np
 import pytest
 
 from spherical_vpc_ros.core.errors import ConfigError
+from spherical_vpc_ros.core.lqri import tilt_compensated_thrust
 from spherical_vpc_ros.sim.encounters import (
     DetectionState,
     EncounterModel,
     acceleration_limits,
     cpa_no_avoid,
+    cruise_tilt_bound,
     deviation_bound,
     draw_encounter,
     escape_time,
+    horizontal_acceleration_bound,
     is_unavoidable,
     straight_detection_state,
     time_to_sphere,
 )
+from spherical_vpc_ros.sim.plant import PlantCommand, PlantParameters, PlantState, QuadrotorPlant
 
 MODEL_FILE = Path(__file__).resolve().parents[1] / "config" / "encounters.yaml"
 MODEL = EncounterModel.from_yaml(MODEL_FILE)
@@ -139,15 +143,38 @@ def _ramp(speed: float, accel: float, t: np.ndarray) -> np.ndarray:
     return np.where(t < t_full, 0.5 * accel * t**2, speed * t - speed**2 / (2 * accel))
 
 
+def _lagged_horizontal(scenario, speed: float, t: np.ndarray, tilt0: float) -> np.ndarray:
+    """Distance after t from rest, the horizontal speed change capped at ``speed``, at the
+    acceleration of the tilt lagging towards 25° from ``tilt0`` (τ = 0.08 s), written out
+    and integrated by the trapezoid on a fine grid (not the code's sums)."""
+    fine = np.linspace(0.0, float(t.max()), 400_001)
+    tilt = math.radians(25.0) - (math.radians(25.0) - tilt0) * np.exp(-fine / 0.08)
+    tan = np.tan(tilt)
+    thrust = scenario.vpc.thrust_bounds_n[1] / scenario.vpc.model.mass_kg
+    accel = thrust * np.sqrt(tan**2 + (tan / np.cos(tilt)) ** 2) + 0.3 * 2 * 0.2  # + drag
+    steps = np.diff(fine) * 0.5 * (accel[1:] + accel[:-1])
+    speed_change = np.minimum(np.concatenate(([0.0], np.cumsum(steps))), speed)
+    distance = np.concatenate(
+        ([0.0], np.cumsum(np.diff(fine) * 0.5 * (speed_change[1:] + speed_change[:-1])))
+    )
+    return np.interp(t, fine, distance)
+
+
 def test_the_acceleration_limits_written_out():
     """Thrust 0.8–1.2 m g, tilt ≤ 25° in pitch and roll, drag 0.3/s at the largest air
-    speed (2 × 0.2 m/s across, 0.4 m/s vertically; no wind)."""
+    speed (2 × 0.2 m/s across, 0.4 m/s vertically; no wind); the attitude's lag from a
+    level start: a_h(0) is the drag alone, a_h(τ) is (1 − 1/e) of the way in tilt."""
     scenario = _close_head_on()
     tan = math.tan(math.radians(25.0))
     a_h, a_z = acceleration_limits(scenario)
     assert scenario.vpc.model.gravity_mps2 == pytest.approx(G)
     assert a_h == pytest.approx(1.2 * G * math.hypot(tan, tan / math.cos(math.radians(25))) + 0.12)
     assert a_z == pytest.approx(0.2 * G + 0.12)
+    lagged = horizontal_acceleration_bound(scenario, np.array([0.0, 0.08, 10.0]), 0.0)
+    tilt = math.radians(25.0) * (1 - math.exp(-1))
+    at_tau = 1.2 * G * math.hypot(math.tan(tilt), math.tan(tilt) / math.cos(tilt)) + 0.12
+    assert lagged == pytest.approx([0.12, at_tau, a_h])
+    assert cruise_tilt_bound(scenario) == pytest.approx(math.atan(0.12 / G))
 
 
 def test_an_object_detected_at_the_sphere_closing_fast_is_unavoidable():
@@ -156,20 +183,65 @@ def test_an_object_detected_at_the_sphere_closing_fast_is_unavoidable():
     close = _close_head_on()
     # reaches the sphere in 0.1 m / 0.8 m/s = 0.125 s; escaping needs 0.5 m off the
     # straight path: backing off (the edge escape's −1 × cruise speed, 2v away from the
-    # straight path) and climbing at once, each reached at its acceleration limit
-    a_h, a_z = acceleration_limits(close)
+    # straight path) with the tilt lagging its command, and climbing at once at a_z
+    _, a_z = acceleration_limits(close)
+    tilt0 = cruise_tilt_bound(close)
     t = np.linspace(0.01, 2.0, 200)
-    written = np.hypot(_ramp(0.4, a_h, t), _ramp(0.4, a_z, t))
+    written = np.hypot(_lagged_horizontal(close, 0.4, t, tilt0), _ramp(0.4, a_z, t))
     bound = deviation_bound(close, t)
-    assert np.all(bound >= written - 1e-9) and np.all(bound <= written + 2e-3)
-    grid = np.linspace(0.0, 3.0, 300_001)
-    first = grid[np.argmax(np.hypot(_ramp(0.4, a_h, grid), _ramp(0.4, a_z, grid)) >= 0.5)]
+    assert np.all(bound >= written - 1e-6) and np.all(bound <= written + 2e-3)
+    # the lag costs ≈ v·τ of the backing off: more than a centimetre by 0.5 s
+    steady = np.hypot(_ramp(0.4, acceleration_limits(close)[0], t), _ramp(0.4, a_z, t))
+    assert np.all(bound <= steady + 2e-3) and steady[24] - bound[24] > 0.01
+    grid = np.linspace(0.0, 3.0, 30_001)
+    reached = np.hypot(_lagged_horizontal(close, 0.4, grid, tilt0), _ramp(0.4, a_z, grid))
+    first = grid[np.argmax(reached >= 0.5)]
     assert time_to_sphere(close) == pytest.approx(0.125)
     assert escape_time(close, 0.0) == pytest.approx(first, abs=3e-3)
     held = _close_head_on(speed_ratio=1.0)
     # speed held: only turning moves it sideways; climbing alone takes 0.5/v_z + v_z/(2 a_z)
     assert 0.5 / math.hypot(0.2, 0.4) < escape_time(held, 0.0) < 0.5 / 0.4 + 0.4 / (2 * a_z)
     assert is_unavoidable(close, straight_detection_state(close, close.sensor.delay_s))
+
+
+def _plant_speed_changes(scenario, commands, tilt0: float, dt: float = 0.002) -> np.ndarray:
+    """Independent oracle: the simulator's plant from cruise at 0.2 m/s along x, roll and
+    pitch at ``tilt0``, under (pitch, roll, thrust) commands held 0.04 s each and the
+    closed loop's tilt compensation; |Δv| across after each plant step."""
+    params = PlantParameters()
+    state = PlantState(velocity=np.array([0.2, 0.0, 0.0]), roll=tilt0, pitch=tilt0)
+    plant = QuadrotorPlant(params, state, step_s=dt)
+    out = []
+    for pitch, roll, thrust in commands:
+        for _ in range(20):  # one control period in plant steps
+            held = tilt_compensated_thrust(thrust, plant.state.roll, plant.state.pitch)
+            plant.advance(PlantCommand(held, 0.0, pitch, roll), dt, np.zeros(3), 0.3)
+            out.append(float(np.linalg.norm(plant.state.velocity[:2] - [0.2, 0.0])))
+    del scenario
+    return np.array(out)
+
+
+def test_no_attitude_command_beats_the_lagged_acceleration_bound():
+    """The horizontal speed change the plant makes ∫₀ᵗ a_h at most — the hardest command
+    (full tilt back and sideways at full thrust) within 5 % of it — from a level start and
+    from a tilted one (the bound's θ₀), for random attitude and thrust commands too."""
+    scenario = _close_head_on()
+    low, high = scenario.vpc.thrust_bounds_n
+    dt, periods = 0.002, 15  # 0.6 s: well past the lag
+    t = dt * np.arange(1, 20 * periods + 1)
+    limit = math.radians(25.0)
+    rng = np.random.default_rng(3)
+    for tilt0 in (0.0, math.radians(4.0)):
+        capacity = np.cumsum(horizontal_acceleration_bound(scenario, t, tilt0)) * dt
+        hardest = _plant_speed_changes(scenario, [(limit, limit, high)] * periods, tilt0)
+        assert np.all(hardest <= capacity + 1e-9)
+        assert float(np.max(hardest / capacity)) > 0.95
+        for _ in range(20):
+            commands = [
+                (rng.uniform(-limit, limit), rng.uniform(-limit, limit), rng.uniform(low, high))
+                for _ in range(periods)
+            ]
+            assert np.all(_plant_speed_changes(scenario, commands, tilt0) <= capacity + 1e-9)
 
 
 def _deviation(
@@ -192,11 +264,12 @@ def _piecewise(rng, lo: float, hi: float, steps: int) -> np.ndarray:
     return np.repeat(rng.uniform(lo, hi, len(lengths)), lengths)
 
 
-def _slew(target: np.ndarray, start: float, max_step: float) -> np.ndarray:
+def _slew(target: np.ndarray, start: float, max_step: float | np.ndarray) -> np.ndarray:
     """``target`` followed with a bounded change per step (an acceleration limit)."""
     out, value = np.empty_like(target), start
+    steps = np.broadcast_to(max_step, target.shape)
     for k, wanted in enumerate(target):
-        value += float(np.clip(wanted - value, -max_step, max_step))
+        value += float(np.clip(wanted - value, -steps[k], steps[k]))
         out[k] = value
     return out
 
@@ -205,18 +278,22 @@ def _slew(target: np.ndarray, start: float, max_step: float) -> np.ndarray:
 def test_no_manoeuvre_inside_the_envelope_beats_the_deviation_bound(slowest):
     """The verdict is a lower bound only if no flyable manoeuvre gets further off the
     straight path than ``deviation_bound``: random piecewise-constant speed (r·v … v) and
-    vertical-speed targets reached at the acceleration limits, random yaw rates inside the
-    bounds, and the hardest ones, each checked all along; the hardest meets the bound."""
+    vertical-speed targets reached at the acceleration limits (horizontally the lagged one
+    from a cruise tilt), random yaw rates inside the bounds, and the hardest ones, each
+    checked all along; the hardest meets the bound."""
     scenario, _ = draw_encounter(MODEL, "head_on", 0)
     avoidance = dataclasses.replace(scenario.vpc.avoidance, edge_escape_speed_ratio=slowest)
     scenario = dataclasses.replace(
         scenario, vpc=dataclasses.replace(scenario.vpc, avoidance=avoidance)
     )
     bounds, v = scenario.vpc.bounds, scenario.aircraft.forward_speed_mps
-    a_h, a_z = acceleration_limits(scenario)
+    _, a_z = acceleration_limits(scenario)
     dt, steps = 0.005, 1600  # 8 s: beyond the half turn at 0.8 rad/s (3.9 s)
-    bound = deviation_bound(scenario, dt * np.arange(1, steps + 1))
-    # speed changes leave room for the turn's own acceleration (v ω ≤ 0.16 m/s²)
+    times = dt * np.arange(1, steps + 1)
+    bound = deviation_bound(scenario, times)
+    # speed changes leave room for the turn's own acceleration (v ω ≤ 0.16 m/s²); the
+    # acceleration of step k is the bound's at its start (it rises)
+    a_h = horizontal_acceleration_bound(scenario, times - dt, cruise_tilt_bound(scenario))
     speed_step, climb_step = (a_h - v * bounds.yaw_rate_cmd_max) * dt, a_z * dt
     rng = np.random.default_rng(7)
     ones = np.ones(steps)

@@ -238,6 +238,9 @@ def test_the_unavoidable_verdict_is_taken_from_the_runs_first_detection(model):
         finite_difference = (relative[k + 1] - relative[before]) / dt
         assert np.allclose(detection.relative_velocity, finite_difference, atol=0.02)
         assert detection.closest_before_m == pytest.approx(float(series["range"][: k + 1].min()))
+        # the attitude the bound's lag starts from: the true one then (at most a trim tilt)
+        tilt = max(abs(series["roll"][k]), abs(series["pitch"][k]))
+        assert detection.tilt_rad == pytest.approx(tilt) and tilt < math.radians(10)
         assert row["unavoidable"] is is_unavoidable(scenario, detection)
         assert row["outside_coverage"] is (not first < params["cpa_no_avoid_time_s"])
 

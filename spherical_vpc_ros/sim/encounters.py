@@ -246,6 +246,25 @@ _BOUND_STEP_S = 0.002
 _VERDICT_STEP_S = 0.005
 
 
+def _horizontal_thrust_per_tilt(tilt_rad: float | np.ndarray) -> np.ndarray:
+    """|horizontal specific thrust| / (u_T/m) with pitch and roll both at ``tilt_rad``:
+    √(tan²θ + tan²θ/cos²θ) (the lateral controller's tilt compensation keeps the vertical
+    component at u_T, so the level-frame thrust is (u_T/m)(−tan θ, tan φ / cos θ))."""
+    tan = np.tan(tilt_rad)
+    return np.sqrt(tan**2 + (tan / np.cos(tilt_rad)) ** 2)
+
+
+def _largest_drag(scenario: Scenario) -> tuple[float, float]:
+    """The drag (m/s²) at the largest (horizontal, vertical) air speed: cruise speed both
+    ways across (or v_z max vertically), the wind and 3σ gusts."""
+    vpc = scenario.vpc
+    v = scenario.aircraft.forward_speed_mps
+    v_z = max(abs(vpc.bounds.v_z_min), abs(vpc.bounds.v_z_max))
+    wind = float(np.linalg.norm(scenario.wind.velocity_ned)) + 3.0 * scenario.wind.gust_std_mps
+    drag = scenario.wind.drag_per_s
+    return drag * (2.0 * v + wind), drag * (v_z + wind)
+
+
 def acceleration_limits(scenario: Scenario) -> tuple[float, float]:
     """Upper bounds (m/s²) on the aircraft's (horizontal, vertical) acceleration.
 
@@ -253,46 +272,72 @@ def acceleration_limits(scenario: Scenario) -> tuple[float, float]:
     controller's tilt compensation keeps the vertical component at u_T). Horizontally the
     largest thrust tilted to the plant's tilt limit θ in pitch and roll at once,
     (u_T,max/m)·√(tan²θ + tan²θ/cos²θ). Both plus the drag at the largest air speed
-    (cruise speed both ways, the wind and 3σ gusts), so no flyable command beats them."""
+    (cruise speed both ways, the wind and 3σ gusts), so no flyable command beats them.
+    :func:`horizontal_acceleration_bound` adds the attitude's lag to the horizontal one."""
     m, vpc = scenario.vpc.model, scenario.vpc
     low, high = vpc.thrust_bounds_n
-    tilt = PlantParameters.max_tilt_rad
-    tan = math.tan(tilt)
-    v = scenario.aircraft.forward_speed_mps
-    v_z = max(abs(vpc.bounds.v_z_min), abs(vpc.bounds.v_z_max))
-    wind = float(np.linalg.norm(scenario.wind.velocity_ned)) + 3.0 * scenario.wind.gust_std_mps
-    drag = scenario.wind.drag_per_s
-    horizontal = high / m.mass_kg * math.sqrt(tan**2 + (tan / math.cos(tilt)) ** 2)
+    drag_h, drag_z = _largest_drag(scenario)
+    per_tilt = float(_horizontal_thrust_per_tilt(PlantParameters.max_tilt_rad))
+    horizontal = high / m.mass_kg * per_tilt
     vertical = max(m.gravity_mps2 - low / m.mass_kg, high / m.mass_kg - m.gravity_mps2)
-    return horizontal + drag * (2.0 * v + wind), vertical + drag * (v_z + wind)
+    return horizontal + drag_h, vertical + drag_z
 
 
-def deviation_bound(scenario: Scenario, seconds: float | np.ndarray) -> np.ndarray:
+def cruise_tilt_bound(scenario: Scenario) -> float:
+    """The largest roll or pitch (rad) of steady cruise: the tilt that holds the largest
+    horizontal drag, atan(drag / g) — the initial tilt assumed without a measured one."""
+    return math.atan(_largest_drag(scenario)[0] / scenario.vpc.model.gravity_mps2)
+
+
+def horizontal_acceleration_bound(
+    scenario: Scenario, seconds: np.ndarray, initial_tilt_rad: float
+) -> np.ndarray:
+    """An upper bound (m/s²) on the horizontal acceleration ``seconds`` after a manoeuvre
+    starts from roll and pitch at most ``initial_tilt_rad`` in size. Attitude follows its
+    command with the plant's first-order lag τ, so |θ(t)| ≤ θ̄(t) = θ_max − (θ_max − θ₀)e^{−t/τ}
+    for any command inside ±θ_max; the thrust at that tilt as in :func:`acceleration_limits`,
+    plus the same drag. It rises with t to the steady limit of :func:`acceleration_limits`."""
+    limit = PlantParameters.max_tilt_rad
+    start = min(max(initial_tilt_rad, 0.0), limit)
+    lag = PlantParameters.attitude_time_constant_s
+    tilt = limit - (limit - start) * np.exp(-np.asarray(seconds, dtype=float) / lag)
+    m, high = scenario.vpc.model, scenario.vpc.thrust_bounds_n[1]
+    return high / m.mass_kg * _horizontal_thrust_per_tilt(tilt) + _largest_drag(scenario)[0]
+
+
+def deviation_bound(
+    scenario: Scenario, seconds: float | np.ndarray, *, initial_tilt_rad: float | None = None
+) -> np.ndarray:
     """An upper bound (m) on how far the aircraft can be from its straight path ``seconds``
     after it starts to manoeuvre from straight, level cruise inside the avoider's envelope:
     speed between r·v and v (r = ``edge_escape_speed_ratio``: −1 backs off), heading turned
-    at most ω_max (the yaw-rate bound), vertical speed at most max |v_z|, and the
-    accelerations of :func:`acceleration_limits` (a_h, a_z).
+    at most ω_max (the yaw-rate bound), vertical speed at most max |v_z|, the vertical
+    acceleration a_z of :func:`acceleration_limits` and the horizontal one of
+    :func:`horizontal_acceleration_bound` (which the attitude's lag holds back at first),
+    from roll and pitch at most ``initial_tilt_rad`` (default :func:`cruise_tilt_bound`).
 
     The velocity's difference from the straight flight's, u·e(ψ) − v·e(0), is at most
     (v − u) + v·|e(ψ) − e(0)| ≤ (1 − r)·v + 2v·sin(min(ω_max s, π)/2), at most 2v, and at
-    most a_h·s (it starts at 0); vertically at most min(a_z·s, max |v_z|). Each integrated
-    over time (right Riemann sum: the integrands never decrease, so the sum is an upper
-    bound); the two are orthogonal."""
+    most ∫₀ˢ a_h; vertically at most min(a_z·s, max |v_z|). Each integrated over time (right
+    Riemann sums: the integrands never decrease, so the sums are upper bounds); the two are
+    orthogonal."""
     times = np.atleast_1d(np.asarray(seconds, dtype=float))
     horizon = float(np.max(times, initial=0.0))
     if horizon <= 0.0:
         return np.zeros_like(times)
+    if initial_tilt_rad is None:
+        initial_tilt_rad = cruise_tilt_bound(scenario)
     bounds, avoidance = scenario.vpc.bounds, scenario.vpc.avoidance
     v = scenario.aircraft.forward_speed_mps
     slowest = avoidance.edge_escape_speed_ratio if avoidance.edge_escape_altitude_m > 0 else 1.0
     omega = max(abs(bounds.yaw_rate_cmd_min), abs(bounds.yaw_rate_cmd_max))
     v_z = max(abs(bounds.v_z_min), abs(bounds.v_z_max))
-    a_h, a_z = acceleration_limits(scenario)
+    _, a_z = acceleration_limits(scenario)
     s = _BOUND_STEP_S * np.arange(1, math.ceil(horizon / _BOUND_STEP_S) + 2)
+    speed_change = np.cumsum(horizontal_acceleration_bound(scenario, s, initial_tilt_rad))
     turned = 2.0 * v * np.sin(np.minimum(omega * s, math.pi) / 2.0)
     horizontal_speed = np.minimum.reduce(
-        [a_h * s, np.full_like(s, 2.0 * v), (1.0 - slowest) * v + turned]
+        [speed_change * _BOUND_STEP_S, np.full_like(s, 2.0 * v), (1.0 - slowest) * v + turned]
     )
     vertical_speed = np.minimum(a_z * s, v_z)
     grid = np.concatenate(([0.0], s))
@@ -323,12 +368,14 @@ def escape_time(scenario: Scenario, cpa_m: float) -> float:
 @dataclass(frozen=True)
 class DetectionState:
     """The encounter when the avoider first had a detection: object − aircraft position
-    (m) and velocity (m/s), world NED, and the least range before it (m)."""
+    (m) and velocity (m/s), world NED, the least range before it (m) and the aircraft's
+    larger of |roll| and |pitch| then (rad; None: at most :func:`cruise_tilt_bound`)."""
 
     time_s: float
     relative_position: tuple[float, float, float]
     relative_velocity: tuple[float, float, float]
     closest_before_m: float
+    tilt_rad: float | None = None
 
 
 def straight_detection_state(scenario: Scenario, time_s: float) -> DetectionState | None:
@@ -347,7 +394,8 @@ def is_unavoidable(scenario: Scenario, detection: DetectionState | None) -> bool
     """Does physics leave no escape from the avoider's first detection on? Yes if there was
     none, if the sphere was broken before it, or if at some instant τ after it the object,
     both flying straight on, would be closer than R by more than the aircraft can be off
-    its straight path by then: |r(τ)| < R − deviation_bound(τ) (|r(τ) − d(τ)| ≥ R needs
+    its straight path by then — deviation_bound from its attitude at the detection, which
+    lags any command: |r(τ)| < R − deviation_bound(τ) (|r(τ) − d(τ)| ≥ R needs
     |d(τ)| ≥ R − |r(τ)|). Until its first detection every avoider flies the same cruise,
     so this depends on the encounter and the sensor (coverage, delay, missed detections),
     not on the avoidance."""
@@ -363,7 +411,8 @@ def is_unavoidable(scenario: Scenario, detection: DetectionState | None) -> bool
     enter, leave = crossing
     taus = np.append(np.arange(max(0.0, enter), leave, _VERDICT_STEP_S), leave)
     needed = radius - np.linalg.norm(r0 + np.outer(taus, v_rel), axis=1)
-    return bool(np.any(needed > deviation_bound(scenario, taus)))
+    reachable = deviation_bound(scenario, taus, initial_tilt_rad=detection.tilt_rad)
+    return bool(np.any(needed > reachable))
 
 
 def draw_encounter(

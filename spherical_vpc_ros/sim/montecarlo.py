@@ -123,6 +123,7 @@ def run_detection_state(result: SimulationResult) -> DetectionState | None:
         as_triple(obj - aircraft),
         as_triple(relative_velocity),
         float(np.min(s["range"][: k + 1])),
+        max(abs(float(s["roll"][k])), abs(float(s["pitch"][k]))),
     )
 
 
