@@ -33,7 +33,7 @@ lateral_controller:
       # LQR weight on the tilt command [1/rad^2] (range 1e-09 … 1e+06)
       r_command: 20.0
       # pitch/roll command limit (anti-windup engages there) [rad] (range 0.01 … 1)
-      max_tilt_rad: 0.261799388
+      max_tilt_rad: 0.436332313
       # controller sample time (the VPC's Ts) [s] (range 0.001 … 1)
       sample_time_s: 0.04
       # reference model a new speed reference is flown along (with feed-forward); 0: a step [s] (range 0 … 10)

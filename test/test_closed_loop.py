@@ -156,3 +156,28 @@ def test_position_rule_flies_into_the_oblique_crossing_object_and_los_rate_does_
             "min_range_m"
         ]
     assert ranges["position"] < 0.5 < 1.0 < ranges["los_rate"], ranges
+
+
+def test_the_aircraft_cruises_at_the_speed_its_scenario_gives():
+    """A scenario file giving only ``aircraft.forward_speed_mps`` means that speed for the
+    avoider's cruise too (it would otherwise start at it and slow to the VPC's 0.2 m/s);
+    one that gives both keeps both; an encounter model's aircraft speed is the one flown,
+    so its collision course is the one drawn."""
+    from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter
+    from spherical_vpc_ros.sim.scenario import scenario_from_dict
+
+    fast = {"duration_s": 3.0, "aircraft": {"forward_speed_mps": 0.35}}
+    fast["object"] = {"position_ned": [50.0, 0.0, -1.0]}  # far away: nothing to avoid
+    result = run_scenario(scenario_from_dict(fast))
+    # (the start's transient: level at first, drag slows it by ≈ 0.03 m/s, then the LQRI)
+    assert np.mean(result.series["v_forward_true"][-25:]) == pytest.approx(0.35, abs=0.02)
+    both = {**fast, "vpc": {"model": {"forward_speed_mps": 0.25}}}
+    assert scenario_from_dict(both).vpc.model.forward_speed_mps == 0.25
+    assert scenario_from_dict({}).vpc.model.forward_speed_mps == 0.2
+    model = EncounterModel.from_yaml(
+        Path(__file__).resolve().parents[1] / "config/encounters.yaml"
+    )
+    scenario, params = draw_encounter(replace(model, aircraft_speed_mps=0.4), "head_on", 2)
+    assert params["cpa_no_avoid_m"] < model.safety_radius_m
+    series = run_scenario(replace(scenario, duration_s=4.0)).series  # (not engaged by then)
+    assert np.mean(series["v_forward_true"][-25:]) == pytest.approx(0.4, abs=0.02)

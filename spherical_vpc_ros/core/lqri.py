@@ -43,7 +43,9 @@ class LqriSettings:
     q_velocity: float = 4.0  # weight on (v − v_ref)², (s/m)²
     q_integral: float = 2.0  # weight on z², 1/m²
     r_command: float = 20.0  # weight on u², 1/rad²
-    max_tilt_rad: float = math.radians(15.0)
+    # the simulated vehicle's own limit: an escape may use all of it (the campaigns'
+    # unavoidable verdict assumes it can)
+    max_tilt_rad: float = math.radians(25.0)
     sample_time_s: float = 0.04
     reference_time_constant_s: float = 0.1  # reference model; 0: the reference as a step
     feedforward_tilt_fraction: float = 0.8  # of max_tilt_rad, for the model's acceleration

@@ -452,8 +452,12 @@ def draw_encounter(
     delay = rng.uniform(*model.delay_s)
     p_miss = rng.uniform(*model.miss_probability)
     base = base or Scenario()
+    # The avoider cruises at its model's v_x: the encounter's speed, or the collision course
+    # drawn would not be the one flown.
+    vpc = replace(base.vpc, model=replace(base.vpc.model, forward_speed_mps=v_a))
     scenario = replace(
         base,
+        vpc=vpc,
         name=f"{class_name}_{seed}",
         seed=seed,
         duration_s=model.duration_s,

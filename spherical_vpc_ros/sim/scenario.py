@@ -220,8 +220,21 @@ def load_scenario(path: str | Path) -> Scenario:
 
 
 def scenario_from_dict(data: dict[str, Any]) -> Scenario:
-    """Build a scenario from a mapping (same keys as the YAML)."""
-    return _build(Scenario, data, "")
+    """Build a scenario from a mapping (same keys as the YAML). The avoider cruises at
+    ``vpc.model.forward_speed_mps``; a file that sets only ``aircraft.forward_speed_mps``
+    means that speed for both (else the aircraft would start at one and fly the other)."""
+    scenario = _build(Scenario, data, "")
+    aircraft, vpc = (data or {}).get("aircraft") or {}, (data or {}).get("vpc") or {}
+    model = vpc.get("model") if isinstance(vpc, dict) else None
+    if "forward_speed_mps" in aircraft and not (
+        isinstance(model, dict) and "forward_speed_mps" in model
+    ):
+        speed = scenario.aircraft.forward_speed_mps
+        vpc_settings = replace(
+            scenario.vpc, model=replace(scenario.vpc.model, forward_speed_mps=speed)
+        )
+        scenario = replace(scenario, vpc=vpc_settings)
+    return scenario
 
 
 def with_seed(scenario: Scenario, seed: int) -> Scenario:
