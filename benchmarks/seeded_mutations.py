@@ -669,6 +669,48 @@ MUTATIONS = [
         "        if True:\n            return down",
         ("test/test_avoider.py",),
     ),
+    Mutation(
+        "side_escape_backs_off_without_a_time_limit",
+        f"{PKG}/core/vpc/avoider.py",
+        "        return state.time_s < self._backoff_until and forward",
+        "        return forward",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "side_escape_backs_off_from_an_object_aft_of_the_beam",
+        f"{PKG}/core/vpc/avoider.py",
+        "        return state.time_s < self._backoff_until and forward",
+        "        return state.time_s < self._backoff_until",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "side_escape_backs_off_from_an_object_passing_behind",
+        f"{PKG}/core/vpc/reference_choice.py",
+        "    return significant and rate * math.sin(wrap_scalar(feature.gamma)) > 0",
+        "    return significant and rate * math.sin(wrap_scalar(feature.gamma)) < 0",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "side_escape_also_in_a_limited_view",
+        f"{PKG}/core/vpc/avoider.py",
+        "            and not _limited(self._view)  # (a forward camera has the edge escape)",
+        "",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "side_escape_near_the_nose_too",
+        f"{PKG}/core/vpc/avoider.py",
+        "            and abs(wrap_scalar(feature.gamma)) >= a.side_escape_bearing",
+        "            and abs(wrap_scalar(feature.gamma)) >= 0.0 * a.side_escape_bearing",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "side_escape_watch_not_restarted",
+        f"{PKG}/core/vpc/avoider.py",
+        "            self._bearing_watch.restart(state.time_s)\n            self._watch_again_at = None",
+        "            self._watch_again_at = None",
+        ("test/test_avoider.py",),
+    ),
 ]
 
 

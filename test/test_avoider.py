@@ -275,14 +275,21 @@ def _avoid_with_world_bearing(
     return events
 
 
-def test_a_constant_bearing_while_avoiding_moves_gamma_ref_to_the_other_side_once():
-    avoider = VpcAvoider(VpcSettings().with_overrides(avoidance={"engage_window_s": 0.4}))
+@pytest.mark.parametrize("side_escape", [False, True])
+def test_a_constant_bearing_while_avoiding_moves_gamma_ref_to_the_other_side_once(side_escape):
+    """Judged once, after settling; with a side escape (the object 60° off the nose) the
+    watch starts again when its 2 s back-off ends, which changed the line of sight's turn."""
+    off = {} if side_escape else {"side_escape_bearing": math.pi}
+    avoider = VpcAvoider(VpcSettings().with_overrides(avoidance={"engage_window_s": 0.4, **off}))
     events = _avoid_with_world_bearing(avoider, 0.0, 12.0)
     assert [e for _, e in events].count("side_switched") == 1
     assert avoider.counters.side_switches == 1
+    assert avoider.counters.side_escapes == int(side_escape)
     switched_at = next(t for t, e in events if e == "side_switched")
-    # engaged at 0.4 s, 2 s to settle, then a 2 s window (≥ 90 % of it sampled)
-    assert 0.4 + 2.0 + 1.8 <= switched_at <= 0.4 + 2.0 + 2.1
+    # engaged at 0.4 s, (the back-off's 2 s,) 2 s to settle, then a 2 s window (≥ 90 %
+    # of it sampled)
+    start = 0.4 + (2.0 if side_escape else 0.0) + 2.0
+    assert start + 1.8 <= switched_at <= start + 2.1
     # γ = −60° on a constant bearing: passed behind first (γ* = +110°), then the other side
     assert avoider.reference is not None
     assert math.degrees(avoider.reference[4]) == pytest.approx(-110.0)
@@ -702,6 +709,7 @@ def test_an_object_first_seen_aft_is_not_let_go_on_j_opt_below_epsilon(
             "side_selection": "position",
             "stop_threshold": 5.0,
             "max_avoid_time_s": 8.0,
+            "side_escape_bearing": math.pi,  # (its fly-on altitude: tested on its own)
         }
     )
     avoider = VpcAvoider(settings)
@@ -854,3 +862,80 @@ def test_a_stop_just_below_the_floor_flies_on_at_the_floor_not_below_it():
     out = avoider.step(dataclasses.replace(_state(t), position_ned=low), None)
     assert out.mode is Mode.RESUME
     assert out.v_down_ref == pytest.approx(-0.03)  # 1/s × the 3 cm up to 0.3 m
+
+
+def _side_escape_run(avoider: VpcAvoider, gammas, yaw_rate: float = 0.0, until: float = 4.0):
+    """Engage on an object 5° below the horizon at body bearing ``gammas(t)`` (deg), the
+    aircraft yawing at ``yaw_rate``; the outputs from the engagement on."""
+    t, outputs = 0.0, []
+    while t < until:
+        out = avoider.step(_state(t, yaw=yaw_rate * t), _feature(t, 85.0, gammas(t)))
+        if out.mode is not Mode.CRUISE:
+            outputs.append(out)
+        t += 0.04
+    return outputs
+
+
+def test_a_side_escape_climbs_and_backs_off_from_an_engagement_off_the_nose():
+    """The whole sphere seen, an object 60° off the nose on a constant bearing: from the
+    engagement (after the 0.4 s window) the aircraft climbs at the v_z bound (object below)
+    at the thrust bound and backs off at cruise speed for 2 s, then flies on while still
+    climbing to the escape's altitude; counted and reported once."""
+    avoider = VpcAvoider(VpcSettings())
+    hi = avoider.settings.thrust_bounds_n[1]
+    outputs = _side_escape_run(avoider, lambda t: 60.0)
+    engaged = outputs[0]
+    assert "engaged" in engaged.events and "side_escape" in engaged.events
+    assert avoider.counters.side_escapes == 1 and avoider.counters.edge_escapes == 0
+    assert sum("side_escape" in o.events for o in outputs) == 1
+    backing = [o for o in outputs if o.time_s - engaged.time_s < 2.0 - 1e-9]
+    after = [o for o in outputs if o.time_s - engaged.time_s > 2.0 + 1e-9]
+    assert backing and after
+    assert all(o.forward_speed_ref == pytest.approx(-0.2) for o in backing)
+    assert all(o.forward_speed_ref == pytest.approx(0.2) for o in after)
+    assert engaged.thrust_n == pytest.approx(hi) and engaged.v_down_ref == pytest.approx(-0.4)
+    assert all(o.v_down_ref < -0.3 for o in outputs)  # (held at 1.0 m: 0.6 m to climb)
+
+
+def test_a_side_escape_backs_off_only_while_the_object_is_forward_of_the_beam():
+    """Its line of sight turning aft already (passing behind, 0.1 rad/s): the climb and no
+    back-off; gone aft of the beam during the back-off: flying on from then."""
+    passing = VpcAvoider(VpcSettings())
+    # world bearing ψ + γ turning right with the object on the right: aft
+    outputs = _side_escape_run(passing, lambda t: 60.0, yaw_rate=0.1, until=1.5)
+    assert "side_escape" in outputs[0].events
+    assert all(o.forward_speed_ref == pytest.approx(0.2) for o in outputs)
+    assert all(o.v_down_ref < -0.3 for o in outputs)
+    closing = VpcAvoider(VpcSettings())
+    outputs = _side_escape_run(closing, lambda t: 60.0 if t < 1.0 else 100.0, until=1.8)
+    assert [o.forward_speed_ref for o in outputs if o.time_s < 1.0] == pytest.approx(
+        [-0.2] * sum(o.time_s < 1.0 for o in outputs)
+    )
+    assert all(o.forward_speed_ref == pytest.approx(0.2) for o in outputs if o.time_s > 1.1)
+
+
+@pytest.mark.parametrize(
+    ("avoider", "gamma_deg"),
+    [
+        (VpcAvoider(VpcSettings()), 10.0),  # near the nose: the paper's spiral
+        (
+            VpcAvoider(VpcSettings().with_overrides(avoidance={"side_escape_bearing": math.pi})),
+            60.0,
+        ),
+        (
+            VpcAvoider(
+                VpcSettings().with_overrides(
+                    avoidance={"reference_mode": "fixed", "gamma_ref_deg": 120.0}
+                )
+            ),
+            60.0,
+        ),  # a given s* flown as given (fig. 4)
+        (_forward_view_avoider(), 30.0),  # a forward camera: the edge escape's business
+    ],
+    ids=["near-the-nose", "off", "fixed-references", "limited-view"],
+)
+def test_no_side_escape_near_the_nose_when_off_or_for_given_references(avoider, gamma_deg):
+    outputs = _side_escape_run(avoider, lambda t: gamma_deg, until=1.0)
+    assert outputs and avoider.counters.side_escapes == 0
+    assert all(o.forward_speed_ref == pytest.approx(0.2) for o in outputs)
+    assert all("side_escape" not in o.events for o in outputs)

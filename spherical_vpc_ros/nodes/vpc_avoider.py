@@ -558,6 +558,7 @@ class VpcAvoiderNode(ManagedCommandNode):
                 "altitude_guarded_steps": avoider.counters.altitude_guarded,
                 "views_given_up": avoider.counters.view_given_up,
                 "edge_escapes": avoider.counters.edge_escapes,
+                "side_escapes": avoider.counters.side_escapes,
                 "last_solve_ms": f"{solve_ms:.3f}",
                 "compiled": avoider.solver.compiled,
             }

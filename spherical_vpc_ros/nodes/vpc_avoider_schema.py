@@ -188,6 +188,21 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         -1.0,
         1.0,
     ),
+    "avoidance.side_escape_bearing": (
+        "rad",
+        "side escape: an object first seen at least this far off the nose where the view "
+        "sees every azimuth is escaped vertically from its engagement on (as the edge "
+        "escape) and, unless its line of sight already turns aft, backed off from while "
+        "forward of the beam; π = off",
+        0.0,
+        PI,
+    ),
+    "avoidance.side_escape_backoff_s": (
+        "s",
+        "longest back-off of a side escape (the constant-bearing watch starts again then)",
+        0.0,
+        60.0,
+    ),
     "avoidance.escape_vertical_speed_gain": (
         "1/s",
         "the vertical-speed loop of the edge escape and of the altitude guard: stiff, so that "

@@ -45,6 +45,7 @@ from spherical_vpc_ros.core.vpc.reference_choice import (
     WindowSample,
     aft_drift,
     choose_references,
+    line_of_sight_turns_aft,
     object_below,
 )
 from spherical_vpc_ros.core.vpc.settings import VpcSettings
@@ -134,6 +135,7 @@ class AvoiderCounters:
     passed_ignored: int = 0  # engage windows not engaged: the object is being left behind
     view_given_up: int = 0  # engagements whose view left no escape (flown unconstrained)
     edge_escapes: int = 0  # vertical escapes begun at an edge entry's first detection
+    side_escapes: int = 0  # vertical escapes begun at an engagement on an object off the nose
     events: list[tuple[float, str]] = field(default_factory=list)
 
 
@@ -158,6 +160,12 @@ class VpcAvoider:
         # Altitude (NED down, m) a vertical escape from an edge entry climbs or descends to;
         # None: no escape in this engagement (see edge_escape_altitude_m).
         self._escape_down: float | None = None
+        # This engagement's escape is a side escape (side_escape_bearing), which backs off
+        # until _backoff_until (s) while the object is forward of the beam; the
+        # constant-bearing watch starts again at _watch_again_at.
+        self._side_escape = False
+        self._backoff_until = -math.inf
+        self._watch_again_at: float | None = None
         self._started_at = math.nan  # time of the first step
         self._armed = False
         self._last_feature: FeatureMeasurement | None = None
@@ -220,7 +228,7 @@ class VpcAvoider:
                     events.append("passed_object_ignored")
                     self._passed_reported = True
             else:
-                self._engage(state, feature)
+                self._engage(state, feature, events)
                 events.append("engaged")
         if self.mode in (Mode.AVOID, Mode.HOLD):
             output = self._avoid(state, feature if fresh else None, events)
@@ -248,7 +256,7 @@ class VpcAvoider:
             events.append("edge_escape_called_off")
         if self._escape_down is None or self.hold is None:
             return self._cruise_output(state, events)
-        target = FlightCondition(self.hold.yaw, self._escape_down, self._escape_speed())
+        target = FlightCondition(self.hold.yaw, self._escape_down, self._escape_speed(state))
         return self._cruise_output(
             state, events, target, vertical_speed_gain=a.escape_vertical_speed_gain
         )
@@ -297,6 +305,16 @@ class VpcAvoider:
                 events.append("edge_escape")
         return feature.time_s - self._window[0][0] >= self.settings.avoidance.engage_window_s
 
+    def _side_escape_applies(self, feature: FeatureMeasurement) -> bool:
+        """Is an engagement on ``feature`` escaped vertically at once (side_escape_bearing:
+        off the nose, in a view that sees every azimuth, s* chosen per encounter)?"""
+        a = self.settings.avoidance
+        return (
+            a.reference_mode != "fixed"  # (a given s* is flown as given)
+            and not _limited(self._view)  # (a forward camera has the edge escape)
+            and abs(wrap_scalar(feature.gamma)) >= a.side_escape_bearing
+        )
+
     def _edge_entry(self, feature: FeatureMeasurement) -> bool:
         """Is ``feature`` less than ``edge_entry_depth`` inside (or beyond) the edge of a
         coverage box limited in azimuth (a forward camera's)?"""
@@ -305,7 +323,9 @@ class VpcAvoider:
             self.settings.avoidance.edge_entry_depth
         )
 
-    def _engage(self, state: AircraftState, feature: FeatureMeasurement) -> None:
+    def _engage(
+        self, state: AircraftState, feature: FeatureMeasurement, events: list[str]
+    ) -> None:
         self._view = box_for(self._coverage, feature.sigma, feature.gamma)
         a = self.settings.avoidance
         # Just come in at the side of a limited view: possibly late and close (see
@@ -315,6 +335,16 @@ class VpcAvoider:
         self._free_reference = (sigma_ref, gamma_ref)  # s* before the view's bounds
         if self._escape_down is not None:  # (begun at the window's first detection)
             self._escape_down = self._escape_altitude(climb=sigma_ref < math.pi / 2)
+        self._side_escape, self._backoff_until, self._watch_again_at = False, -math.inf, None
+        if self._escape_down is None and self._side_escape_applies(feature):
+            self._escape_down = self._escape_altitude(climb=sigma_ref < math.pi / 2)
+            if self._escape_down is not None:
+                self._side_escape = True
+                self.counters.side_escapes += 1
+                events.append("side_escape")
+                if not line_of_sight_turns_aft(self._window, feature):
+                    self._backoff_until = state.time_s + a.side_escape_backoff_s
+                    self._watch_again_at = self._backoff_until
         self._abandoned_view = None
         if self._view is not None:  # s* inside the rig's view: never lose it by design ...
             in_view = self._view.clip(sigma_ref, gamma_ref)
@@ -352,6 +382,10 @@ class VpcAvoider:
     ) -> AvoiderOutput:
         a = self.settings.avoidance
         predicted = False
+        if self._watch_again_at is not None and state.time_s >= self._watch_again_at:
+            # the back-off changed the line of sight's turn: judge it afresh from here
+            self._bearing_watch.restart(state.time_s)
+            self._watch_again_at = None
         if feature is not None:
             self._last_feature = feature
             self._predicted = self._feature_now(feature, state)
@@ -421,7 +455,7 @@ class VpcAvoider:
         forward_speed = (
             self.settings.model.forward_speed_mps
             if self._escape_down is None
-            else self._escape_speed()
+            else self._escape_speed(state)
         )
         return AvoiderOutput(
             state.time_s,
@@ -550,10 +584,22 @@ class VpcAvoider:
         altitude = min(max(wanted, floor), ceiling)
         return None if abs(altitude - held) < 1e-6 else -altitude
 
-    def _escape_speed(self) -> float:
-        """Forward speed (m/s) flown during a vertical escape."""
+    def _escape_speed(self, state: AircraftState) -> float:
+        """Forward speed (m/s) flown during a vertical escape: backing off (or as
+        ``edge_escape_speed_ratio`` says) — a side escape only while it backs off."""
         a, m = self.settings.avoidance, self.settings.model
+        if self._side_escape and not self._side_escape_backs_off(state):
+            return m.forward_speed_mps
         return a.edge_escape_speed_ratio * m.forward_speed_mps
+
+    def _side_escape_backs_off(self, state: AircraftState) -> bool:
+        """Before ``_backoff_until``, with the object (as last seen or predicted) forward
+        of the beam: backing off then adds 2v·|sin γ| across the line of sight and takes
+        the aircraft's share of the closing speed away; aft of it, it would close."""
+        forward = self._predicted is None or abs(wrap_scalar(float(self._predicted[1]))) < (
+            math.pi / 2
+        )
+        return state.time_s < self._backoff_until and forward
 
     def _escape_climbs(self) -> bool:
         """Does this engagement's vertical escape climb (rather than descend)?"""

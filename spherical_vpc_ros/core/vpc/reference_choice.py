@@ -152,6 +152,17 @@ def sigma_ref_offset(
     return max(least, min(wanted, settings.max_sigma_ref_offset))
 
 
+def line_of_sight_turns_aft(window: Sequence[WindowSample], feature: FeatureMeasurement) -> bool:
+    """Does the window's line of sight turn in the world, 3 standard errors out of the
+    noise, towards the tail on the object's side (the object passes behind)?"""
+    if len(window) < 4:
+        return False
+    rate, significant = significant_slope(
+        [w[0] for w in window], np.unwrap([w[1] for w in window])
+    )  # NED: > 0 turns right, aft for an object on the right (sin γ > 0)
+    return significant and rate * math.sin(wrap_scalar(feature.gamma)) > 0
+
+
 def aft_drift(window: Sequence[WindowSample]) -> float | None:
     """How fast |γ| grows over the window (rad/s; 0 unless 3 standard errors out of the
     noise), or None unless the object stays aft of the beam all along.

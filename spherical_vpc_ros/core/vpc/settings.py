@@ -228,6 +228,16 @@ class AvoidanceSettings:
     # object came in ahead: backing off takes away the aircraft's share of the closing
     # speed and turns it into separation), 0 stops, 1 flies on.
     edge_escape_speed_ratio: float = -1.0
+    # An object first seen at least side_escape_bearing off the nose (|γ₀|) where the view
+    # is not limited in azimuth (the virtual point, a rig seeing every azimuth) is escaped
+    # vertically from its engagement on, as an edge entry is (edge_escape_altitude_m, away
+    # from the object's side as σ*): vertical motion is across a near-horizontal line of
+    # sight at once, whatever the range, where the spiral's turn takes seconds. Unless its
+    # line of sight already turns aft (it passes behind), the aircraft also backs off
+    # (edge_escape_speed_ratio) while the object is forward of the beam, for at most
+    # side_escape_backoff_s; the constant-bearing watch starts again then. π: off.
+    side_escape_bearing: float = math.radians(20.0)
+    side_escape_backoff_s: float = 2.0
     # While avoiding, a line of sight turning slower than constant_bearing_rate (rad/s) over
     # constant_bearing_window_s, measured from constant_bearing_settle_s after engaging, is
     # a collision course: γ* changes side (once). J_OPT ≤ ε stops only after that verdict.
@@ -323,6 +333,18 @@ class AvoidanceSettings:
             "avoidance.edge_escape_speed_ratio",
             "[−1, 1] (a multiple of the cruise speed)",
             self.edge_escape_speed_ratio,
+        )
+        _require(
+            0 <= self.side_escape_bearing <= math.pi,
+            "avoidance.side_escape_bearing",
+            "[0, π] rad (π: off)",
+            self.side_escape_bearing,
+        )
+        _require(
+            0 <= self.side_escape_backoff_s < math.inf,
+            "avoidance.side_escape_backoff_s",
+            "≥ 0 s",
+            self.side_escape_backoff_s,
         )
         _require(
             0 <= self.edge_escape_altitude_m < math.inf,
