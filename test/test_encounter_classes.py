@@ -8,6 +8,7 @@ objects stay static); seeds are fixed, so each test is one deterministic flight.
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import pytest
@@ -39,3 +40,21 @@ def test_fast_objects_of_every_class_are_avoided_and_the_flight_resumes(class_na
         a = scenario.vpc.avoidance
         altitude = -series["down"]
         assert a.min_altitude_m - 0.1 <= altitude.min() and altitude.max() <= a.max_altitude_m
+
+
+# Detected a few seconds out (time to collision 4–8 s instead of 10–20 s: the object first
+# seen 1–4 m away), a fast crosser and an oblique object: the spiral's turn alone is too
+# slow; the side escape (climb at once, back off while forward of the beam) keeps them.
+CLOSE = dataclasses.replace(MODEL, time_to_collision_s=(4.0, 8.0))
+
+
+@pytest.mark.parametrize(("class_name", "seed"), [("crossing_left", 313), ("oblique", 133)])
+def test_objects_first_seen_a_few_seconds_out_are_kept_by_the_side_escape(class_name, seed):
+    scenario, params = draw_encounter(CLOSE, class_name, seed)
+    assert params["speed_ratio"] > 1.5 and params["time_to_sphere_s"] < 4.0
+    kept = run_scenario(scenario).metrics
+    assert not kept["violated_safety"], f"min range {kept['min_range_m']:.2f} m"
+    assert kept["min_range_m"] > 0.8
+    avoidance = dataclasses.replace(scenario.vpc.avoidance, side_escape_bearing=math.pi)
+    off = dataclasses.replace(scenario, vpc=dataclasses.replace(scenario.vpc, avoidance=avoidance))
+    assert run_scenario(off).metrics["min_range_m"] < 0.3  # the spiral alone: met
