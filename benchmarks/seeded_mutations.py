@@ -707,7 +707,8 @@ MUTATIONS = [
     Mutation(
         "side_escape_watch_not_restarted",
         f"{PKG}/core/vpc/avoider.py",
-        "            self._bearing_watch.restart(state.time_s)\n            self._watch_again_at = None",
+        "            self._bearing_watch.restart(state.time_s)\n"
+        "            self._watch_again_at = None",
         "            self._watch_again_at = None",
         ("test/test_avoider.py",),
     ),
