@@ -116,7 +116,7 @@ MUTATIONS = [
         f"{PKG}/core/vpc/avoider.py",
         "        switch = a.switch_side_on_constant_bearing and not self._mirrored",
         "        switch = a.switch_side_on_constant_bearing",
-        ("test/test_encounter_classes.py",),
+        ("test/test_avoider.py", "test/test_encounter_classes.py"),
     ),
     Mutation(
         "constant_bearing_keeps_the_view",

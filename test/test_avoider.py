@@ -939,3 +939,16 @@ def test_no_side_escape_near_the_nose_when_off_or_for_given_references(avoider, 
     assert outputs and avoider.counters.side_escapes == 0
     assert all(o.forward_speed_ref == pytest.approx(0.2) for o in outputs)
     assert all("side_escape" not in o.events for o in outputs)
+
+
+@pytest.mark.parametrize("side_escape", [False, True])
+def test_an_object_closing_from_behind_put_on_the_other_side_is_not_switched_back(side_escape):
+    """First seen 150° off the nose on a constant bearing (overtaking): mirrored at the
+    engagement (γ* on the other side of it, the turn through the tail); the constant-
+    bearing watch, which would make that switch, must not undo it."""
+    off = {} if side_escape else {"side_escape_bearing": math.pi}
+    avoider = VpcAvoider(VpcSettings().with_overrides(avoidance={"engage_window_s": 0.4, **off}))
+    events = _avoid_with_world_bearing(avoider, 0.0, 12.0, gamma_deg=150.0)
+    assert "engaged" in [e for _, e in events]
+    assert avoider.reference is not None and avoider.reference[4] < 0  # mirrored: left
+    assert [e for _, e in events].count("side_switched") == 0

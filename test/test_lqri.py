@@ -100,7 +100,10 @@ def _written_reference_model(settings: LqriSettings, b: float, v0: float, ref: f
     return np.array(model)
 
 
-@pytest.mark.parametrize("b, v0, ref", [(-G, 0.2, -0.2), (G, 0.0, 0.3), (-G, -0.1, 0.05)])
+@pytest.mark.parametrize(
+    "b, v0, ref",
+    [(-G, 0.2, -0.2), (G, 0.0, 0.3), (-G, -0.1, 0.05), (G, 0.0, 0.6)],  # (the last: capped)
+)
 def test_a_speed_change_follows_the_reference_model_on_the_exact_model(b, v0, ref):
     """On the model the gains are designed for (v̇ = b u, zero-order hold) the feed-forward
     alone flies the reference model: the speed is the written-out model's at every sample
