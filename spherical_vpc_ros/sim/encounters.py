@@ -27,6 +27,7 @@ from spherical_vpc_ros.sim.scenario import (
     ObjectSpec,
     Scenario,
     SensorSpec,
+    cruising_at,
     scenario_from_dict,
 )
 from spherical_vpc_ros.sim.sensors import camera_from_spec
@@ -254,6 +255,13 @@ def _horizontal_thrust_per_tilt(tilt_rad: float | np.ndarray) -> np.ndarray:
     return np.sqrt(tan**2 + (tan / np.cos(tilt_rad)) ** 2)
 
 
+def _horizontal_acceleration(scenario: Scenario, tilt_rad: float | np.ndarray) -> np.ndarray:
+    """The largest horizontal acceleration (m/s²) with pitch and roll at most ``tilt_rad``:
+    the thrust bound tilted so, plus the drag at the largest air speed."""
+    per_mass = scenario.vpc.thrust_bounds_n[1] / scenario.vpc.model.mass_kg
+    return per_mass * _horizontal_thrust_per_tilt(tilt_rad) + _largest_drag(scenario)[0]
+
+
 def _largest_drag(scenario: Scenario) -> tuple[float, float]:
     """The drag (m/s²) at the largest (horizontal, vertical) air speed: cruise speed both
     ways across (or v_z max vertically), the wind and 3σ gusts."""
@@ -276,11 +284,9 @@ def acceleration_limits(scenario: Scenario) -> tuple[float, float]:
     :func:`horizontal_acceleration_bound` adds the attitude's lag to the horizontal one."""
     m, vpc = scenario.vpc.model, scenario.vpc
     low, high = vpc.thrust_bounds_n
-    drag_h, drag_z = _largest_drag(scenario)
-    per_tilt = float(_horizontal_thrust_per_tilt(PlantParameters.max_tilt_rad))
-    horizontal = high / m.mass_kg * per_tilt
+    horizontal = float(_horizontal_acceleration(scenario, PlantParameters.max_tilt_rad))
     vertical = max(m.gravity_mps2 - low / m.mass_kg, high / m.mass_kg - m.gravity_mps2)
-    return horizontal + drag_h, vertical + drag_z
+    return horizontal, vertical + _largest_drag(scenario)[1]
 
 
 def cruise_tilt_bound(scenario: Scenario) -> float:
@@ -301,8 +307,7 @@ def horizontal_acceleration_bound(
     start = min(max(initial_tilt_rad, 0.0), limit)
     lag = PlantParameters.attitude_time_constant_s
     tilt = limit - (limit - start) * np.exp(-np.asarray(seconds, dtype=float) / lag)
-    m, high = scenario.vpc.model, scenario.vpc.thrust_bounds_n[1]
-    return high / m.mass_kg * _horizontal_thrust_per_tilt(tilt) + _largest_drag(scenario)[0]
+    return _horizontal_acceleration(scenario, tilt)
 
 
 def deviation_bound(
@@ -454,10 +459,8 @@ def draw_encounter(
     base = base or Scenario()
     # The avoider cruises at its model's v_x: the encounter's speed, or the collision course
     # drawn would not be the one flown.
-    vpc = replace(base.vpc, model=replace(base.vpc.model, forward_speed_mps=v_a))
     scenario = replace(
-        base,
-        vpc=vpc,
+        cruising_at(base, v_a),
         name=f"{class_name}_{seed}",
         seed=seed,
         duration_s=model.duration_s,

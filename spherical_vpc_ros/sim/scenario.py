@@ -229,12 +229,14 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     if "forward_speed_mps" in aircraft and not (
         isinstance(model, dict) and "forward_speed_mps" in model
     ):
-        speed = scenario.aircraft.forward_speed_mps
-        vpc_settings = replace(
-            scenario.vpc, model=replace(scenario.vpc.model, forward_speed_mps=speed)
-        )
-        scenario = replace(scenario, vpc=vpc_settings)
+        scenario = cruising_at(scenario, scenario.aircraft.forward_speed_mps)
     return scenario
+
+
+def cruising_at(scenario: Scenario, speed_mps: float) -> Scenario:
+    """A copy whose avoider cruises at ``speed_mps`` (``vpc.model.forward_speed_mps``)."""
+    model = replace(scenario.vpc.model, forward_speed_mps=speed_mps)
+    return replace(scenario, vpc=replace(scenario.vpc, model=model))
 
 
 def with_seed(scenario: Scenario, seed: int) -> Scenario:

@@ -46,6 +46,12 @@ def significant_slope(times: ArrayLike, values: ArrayLike) -> tuple[float, bool]
     return slope, abs(slope) >= 3.0 * math.sqrt(max(float(covariance[0, 0]), 0.0))
 
 
+def window_turn_rate(window: Sequence[WindowSample]) -> tuple[float, bool]:
+    """The world azimuth's rate over the window (rad/s, NED: > 0 turns right; ≥ 4 samples)
+    and whether it is 3 standard errors out of the noise (:func:`significant_slope`)."""
+    return significant_slope([w[0] for w in window], np.unwrap([w[1] for w in window]))
+
+
 def choose_references(
     settings: AvoidanceSettings,
     window: Sequence[WindowSample],
@@ -102,9 +108,7 @@ def lateral_side(
     by_position = position_side(settings, gamma_mean)
     if settings.side_selection == "position" or len(window) < 4:
         return by_position
-    rate, significant = significant_slope(
-        [w[0] for w in window], np.unwrap([w[1] for w in window])
-    )  # NED: > 0 turns right
+    rate, significant = window_turn_rate(window)
     if abs(rate) >= settings.los_rate_threshold and significant:
         return 1.0 if rate > 0 else -1.0
     # Constant bearing: a collision course. Then the object's ground velocity across the
@@ -157,9 +161,7 @@ def line_of_sight_turns_aft(window: Sequence[WindowSample], feature: FeatureMeas
     noise, towards the tail on the object's side (the object passes behind)?"""
     if len(window) < 4:
         return False
-    rate, significant = significant_slope(
-        [w[0] for w in window], np.unwrap([w[1] for w in window])
-    )  # NED: > 0 turns right, aft for an object on the right (sin γ > 0)
+    rate, significant = window_turn_rate(window)  # aft for an object on the right: > 0
     return significant and rate * math.sin(wrap_scalar(feature.gamma)) > 0
 
 
