@@ -507,15 +507,30 @@ MUTATIONS = [
     Mutation(
         "unavoidable_never",
         f"{PKG}/sim/encounters.py",
-        "    return bool(np.any(needed > reachable))",
+        "    return bool(np.any(farthest < radius))",
         "    return False",
         ("test/test_encounters.py", "test/test_montecarlo.py"),
     ),
     Mutation(
         "verdict_at_the_closest_approach_only",
         f"{PKG}/sim/encounters.py",
-        "    return bool(np.any(needed > reachable))",
-        "    return bool(np.max(needed) > reachable[np.argmax(needed)])",
+        "    return bool(np.any(farthest < radius))",
+        "    return bool(farthest[np.argmin(np.linalg.norm(r0 + np.outer(taus, v_rel), axis=1))]"
+        " < radius)",
+        ("test/test_encounters.py",),
+    ),
+    Mutation(
+        "verdict_escape_reach_all_along_the_line_of_sight",
+        f"{PKG}/sim/encounters.py",
+        "    return np.hypot(across, up_down)",
+        "    return np.linalg.norm(r, axis=1) + np.hypot(horizontal, vertical)",
+        ("test/test_encounters.py",),
+    ),
+    Mutation(
+        "verdict_vertical_reach_ignored",
+        f"{PKG}/sim/encounters.py",
+        "    up_down = np.abs(r[:, 2]) + vertical",
+        "    up_down = np.abs(r[:, 2])",
         ("test/test_encounters.py",),
     ),
     Mutation(

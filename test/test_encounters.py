@@ -18,8 +18,10 @@ from spherical_vpc_ros.sim.encounters import (
     cpa_no_avoid,
     cruise_tilt_bound,
     deviation_bound,
+    deviation_bounds,
     draw_encounter,
     escape_time,
+    farthest_reachable,
     horizontal_acceleration_bound,
     is_unavoidable,
     straight_detection_state,
@@ -248,13 +250,14 @@ def _deviation(
     v: float, speeds: np.ndarray, yaw_rates: np.ndarray, v_downs: np.ndarray, dt: float
 ) -> np.ndarray:
     """Independent oracle: step a manoeuvre (speed, yaw rate, vertical speed per step) from
-    straight level flight along x at speed v; its distances from the straight path."""
+    straight level flight along x at speed v; its distances from the straight path, (across,
+    up or down)."""
     heading = np.cumsum(yaw_rates) * dt
     north = np.cumsum(speeds * np.cos(heading)) * dt
     east = np.cumsum(speeds * np.sin(heading)) * dt
     down = np.cumsum(v_downs) * dt
     straight = v * dt * np.arange(1, len(yaw_rates) + 1)
-    return np.sqrt((north - straight) ** 2 + east**2 + down**2)
+    return np.hypot(north - straight, east), np.abs(down)
 
 
 def _piecewise(rng, lo: float, hi: float, steps: int) -> np.ndarray:
@@ -290,7 +293,7 @@ def test_no_manoeuvre_inside_the_envelope_beats_the_deviation_bound(slowest):
     _, a_z = acceleration_limits(scenario)
     dt, steps = 0.005, 1600  # 8 s: beyond the half turn at 0.8 rad/s (3.9 s)
     times = dt * np.arange(1, steps + 1)
-    bound = deviation_bound(scenario, times)
+    across, up_down = deviation_bounds(scenario, times)
     # speed changes leave room for the turn's own acceleration (v ω ≤ 0.16 m/s²); the
     # acceleration of step k is the bound's at its start (it rises)
     a_h = horizontal_acceleration_bound(scenario, times - dt, cruise_tilt_bound(scenario))
@@ -312,10 +315,52 @@ def test_no_manoeuvre_inside_the_envelope_beats_the_deviation_bound(slowest):
             )
         )
     for speeds, yaw, vz in manoeuvres:
-        assert np.all(_deviation(v, speeds, yaw, vz, dt) <= bound + 1e-3)
+        horizontal, vertical = _deviation(v, speeds, yaw, vz, dt)
+        assert np.all(horizontal <= across + 1e-3) and np.all(vertical <= up_down + 1e-3)
+    bound = deviation_bound(scenario, times)
+    assert np.array_equal(bound, np.hypot(across, up_down))
     # ... and it is not loose where it matters: the hardest comes close in the first 2 s
-    deviation = _deviation(v, *hardest, dt)
-    assert float(np.max(deviation[:400] / bound[:400])) > 0.95
+    horizontal, vertical = _deviation(v, *hardest, dt)
+    assert float(np.max(np.hypot(horizontal, vertical)[:400] / bound[:400])) > 0.95
+    assert float(np.max(vertical[:400] / up_down[:400])) > 0.99
+
+
+def test_the_farthest_reachable_range_is_the_cylinders_farthest_point():
+    """Independent oracle: the largest |r − d| over a dense sample of the cylinder of
+    deviations |d_h| ≤ H, |d_v| ≤ V, for random r, H, V; never
+    more than the ball's |r| + √(H² + V²), and less when r is not along (H, V)."""
+    rng = np.random.default_rng(11)
+    angles = np.linspace(0.0, 2.0 * math.pi, 721)
+    heights = np.linspace(-1.0, 1.0, 201)
+    for _ in range(25):
+        r = rng.normal(size=3) * rng.uniform(0.1, 1.0)
+        H, V = rng.uniform(0.0, 0.5, size=2)
+        ring = np.stack([np.cos(angles), np.sin(angles)], axis=1) * H
+        # its side (the rims included: a convex function's maximum is on them)
+        d = np.column_stack([np.repeat(ring, len(heights), 0), np.tile(heights * V, len(ring))])
+        brute = float(np.max(np.linalg.norm(r - d, axis=1)))
+        formula = float(farthest_reachable(r, np.array([H]), np.array([V]))[0])
+        assert formula == pytest.approx(brute, abs=2e-3 * (H + V) + 1e-9)
+        assert formula <= np.linalg.norm(r) + math.hypot(H, V) + 1e-12
+    level = farthest_reachable(np.array([0.3, 0.0, 0.0]), np.array([0.1]), np.array([0.1]))
+    assert float(level[0]) == pytest.approx(math.hypot(0.4, 0.1))  # not 0.3 + 0.1·√2
+
+
+def test_an_escape_that_needs_its_reach_along_one_line_is_judged_on_that_line():
+    """An object passing level, 0.27 m ahead of the straight path at its closest, 0.6 s
+    after detection: the ball verdict (|r| + √(H² + V²) against R) calls it avoidable where
+    climbing adds only √((0.27 + H)² + V²) − (0.27 + H) to the range; the split one does
+    not."""
+    close = _close_head_on()
+    v_rel = np.array([0.0, -1.0, 0.0])  # across, at 1 m/s
+    detection = DetectionState(0.0, (0.27, 0.6, 0.0), (0.0, -1.0, 0.0), math.hypot(0.27, 0.6))
+    taus = np.linspace(0.0, 1.2, 1201)
+    positions = np.array(detection.relative_position) + np.outer(taus, v_rel)
+    horizontal, vertical = deviation_bounds(close, taus)
+    ball = np.linalg.norm(positions, axis=1) + np.hypot(horizontal, vertical)
+    split = np.hypot(np.hypot(positions[:, 0], positions[:, 1]) + horizontal, vertical)
+    assert np.min(ball) >= close.object.safety_radius_m > np.min(split)
+    assert is_unavoidable(close, detection)
 
 
 def test_an_object_first_in_view_inside_the_sphere_is_unavoidable():
@@ -380,15 +425,20 @@ def test_a_slow_closer_detected_at_the_sphere_is_unavoidable_before_its_closest_
     """A static object dead ahead, the aircraft at 0.2 m/s, speed held (no backing off):
     the closest approach is 2.5 s away — over a second more than the escape time — but
     from a detection δ outside the sphere the object comes in at 0.2 m/s while the climb
-    only starts at a_z: it is unavoidable unless δ ≥ max_τ (v τ − D(τ)), D written out
-    (climb ramp, turn (4v/ω)(1 − cos(ωτ/2)))."""
+    only starts at a_z: it is unavoidable unless √((δ − v τ + H(τ))² + V(τ)²) ≥ R at every
+    τ, H and V written out (turn (4v/ω)(1 − cos(ωτ/2)), climb ramp); δ found by bisection."""
     held = _close_head_on(speed_ratio=1.0)
     v, omega = 0.2, held.vpc.bounds.yaw_rate_cmd_max
     _, a_z = acceleration_limits(held)
     tau = np.linspace(0.0, 1.0, 100_001)
-    written = np.hypot((4 * v / omega) * (1 - np.cos(omega * tau / 2)), _ramp(0.4, a_z, tau))
-    margin = float(np.max(v * tau - written))  # ≈ 1 cm
-    assert 0.005 < margin < 0.02
+    across, up_down = (4 * v / omega) * (1 - np.cos(omega * tau / 2)), _ramp(0.4, a_z, tau)
+    low, high = 0.5, 0.6
+    for _ in range(40):
+        delta = (low + high) / 2
+        kept = np.min(np.hypot(delta - v * tau + across, up_down)) >= 0.5
+        low, high = (low, delta) if kept else (delta, high)
+    margin = high - 0.5  # ≈ 5 cm (the climb counts only across r: 1 cm if it counted along)
+    assert 0.03 < margin < 0.08
     assert escape_time(held, 0.0) < 0.5 / v - 1.0  # by the closest approach: a second spare
     assert is_unavoidable(held, _detected_at(0.5 + margin - 0.003, v))
     assert not is_unavoidable(held, _detected_at(0.5 + margin + 0.003, v))

@@ -241,7 +241,7 @@ def first_in_view(scenario: Scenario, until_s: float, step_s: float = 0.04) -> f
     return float(times[np.argmax(seen)]) if seen.any() else math.inf
 
 
-#: Step (s) of the numerical integral in :func:`deviation_bound`.
+#: Step (s) of the numerical integral in :func:`deviation_bounds`.
 _BOUND_STEP_S = 0.002
 #: Step (s) on which :func:`is_unavoidable` checks the straight-line range.
 _VERDICT_STEP_S = 0.005
@@ -310,26 +310,26 @@ def horizontal_acceleration_bound(
     return _horizontal_acceleration(scenario, tilt)
 
 
-def deviation_bound(
+def deviation_bounds(
     scenario: Scenario, seconds: float | np.ndarray, *, initial_tilt_rad: float | None = None
-) -> np.ndarray:
-    """An upper bound (m) on how far the aircraft can be from its straight path ``seconds``
-    after it starts to manoeuvre from straight, level cruise inside the avoider's envelope:
-    speed between r·v and v (r = ``edge_escape_speed_ratio``: −1 backs off), heading turned
-    at most ω_max (the yaw-rate bound), vertical speed at most max |v_z|, the vertical
-    acceleration a_z of :func:`acceleration_limits` and the horizontal one of
-    :func:`horizontal_acceleration_bound` (which the attitude's lag holds back at first),
-    from roll and pitch at most ``initial_tilt_rad`` (default :func:`cruise_tilt_bound`).
+) -> tuple[np.ndarray, np.ndarray]:
+    """Upper bounds (m) on how far the aircraft can be from its straight path ``seconds``
+    after it starts to manoeuvre from straight, level cruise inside the avoider's envelope,
+    (horizontally, vertically): speed between r·v and v (r = ``edge_escape_speed_ratio``:
+    −1 backs off), heading turned at most ω_max (the yaw-rate bound), vertical speed at
+    most max |v_z|, the vertical acceleration a_z of :func:`acceleration_limits` and the
+    horizontal one of :func:`horizontal_acceleration_bound` (which the attitude's lag holds
+    back at first), from roll and pitch at most ``initial_tilt_rad`` (default
+    :func:`cruise_tilt_bound`).
 
     The velocity's difference from the straight flight's, u·e(ψ) − v·e(0), is at most
     (v − u) + v·|e(ψ) − e(0)| ≤ (1 − r)·v + 2v·sin(min(ω_max s, π)/2), at most 2v, and at
     most ∫₀ˢ a_h; vertically at most min(a_z·s, max |v_z|). Each integrated over time (right
-    Riemann sums: the integrands never decrease, so the sums are upper bounds); the two are
-    orthogonal."""
+    Riemann sums: the integrands never decrease, so the sums are upper bounds)."""
     times = np.atleast_1d(np.asarray(seconds, dtype=float))
     horizon = float(np.max(times, initial=0.0))
     if horizon <= 0.0:
-        return np.zeros_like(times)
+        return np.zeros_like(times), np.zeros_like(times)
     if initial_tilt_rad is None:
         initial_tilt_rad = cruise_tilt_bound(scenario)
     bounds, avoidance = scenario.vpc.bounds, scenario.vpc.avoidance
@@ -345,13 +345,38 @@ def deviation_bound(
         [speed_change * _BOUND_STEP_S, np.full_like(s, 2.0 * v), (1.0 - slowest) * v + turned]
     )
     vertical_speed = np.minimum(a_z * s, v_z)
-    grid = np.concatenate(([0.0], s))
     horizontal = np.concatenate(([0.0], np.cumsum(horizontal_speed) * _BOUND_STEP_S))
     vertical = np.concatenate(([0.0], np.cumsum(vertical_speed) * _BOUND_STEP_S))
     # at the next grid time or later: never under the integral at ``times``
-    index = np.minimum(np.ceil(times / _BOUND_STEP_S - 1e-9).astype(int), len(grid) - 1)
+    index = np.minimum(np.ceil(times / _BOUND_STEP_S - 1e-9).astype(int), len(horizontal) - 1)
     index = np.maximum(index, 0)
-    return np.where(times > 0.0, np.hypot(horizontal[index], vertical[index]), 0.0)
+    moved = times > 0.0
+    return np.where(moved, horizontal[index], 0.0), np.where(moved, vertical[index], 0.0)
+
+
+def deviation_bound(
+    scenario: Scenario, seconds: float | np.ndarray, *, initial_tilt_rad: float | None = None
+) -> np.ndarray:
+    """An upper bound (m) on the aircraft's whole distance from its straight path: the two
+    of :func:`deviation_bounds` (orthogonal) combined."""
+    horizontal, vertical = deviation_bounds(scenario, seconds, initial_tilt_rad=initial_tilt_rad)
+    return np.hypot(horizontal, vertical)
+
+
+def farthest_reachable(
+    relative_position: np.ndarray, horizontal: np.ndarray, vertical: np.ndarray
+) -> np.ndarray:
+    """The largest range (m) from the object the aircraft can reach at each instant, for
+    object − straight-path positions ``relative_position`` (n×3, NED) and deviations at
+    most ``horizontal`` across and ``vertical`` up or down (:func:`deviation_bounds`):
+    max |r − d| over |d_h| ≤ H, |d_v| ≤ V is √((|r_h| + H)² + (|r_v| + V)²), d straight
+    away from the object in each part. Tighter than |r| + √(H² + V²) (the two equal only
+    when r points along (H, V)): the escape cannot spend its horizontal and vertical
+    reach both along r."""
+    r = np.atleast_2d(relative_position)
+    across = np.hypot(r[:, 0], r[:, 1]) + horizontal
+    up_down = np.abs(r[:, 2]) + vertical
+    return np.hypot(across, up_down)
 
 
 def escape_time(scenario: Scenario, cpa_m: float) -> float:
@@ -398,10 +423,10 @@ def straight_detection_state(scenario: Scenario, time_s: float) -> DetectionStat
 def is_unavoidable(scenario: Scenario, detection: DetectionState | None) -> bool:
     """Does physics leave no escape from the avoider's first detection on? Yes if there was
     none, if the sphere was broken before it, or if at some instant τ after it the object,
-    both flying straight on, would be closer than R by more than the aircraft can be off
-    its straight path by then — deviation_bound from its attitude at the detection, which
-    lags any command: |r(τ)| < R − deviation_bound(τ) (|r(τ) − d(τ)| ≥ R needs
-    |d(τ)| ≥ R − |r(τ)|). Until its first detection every avoider flies the same cruise,
+    both flying straight on, would be inside R however far the aircraft got off its
+    straight path by then (:func:`deviation_bounds` from its attitude at the detection,
+    which lags any command, across and up or down): :func:`farthest_reachable` < R.
+    Until its first detection every avoider flies the same cruise,
     so this depends on the encounter and the sensor (coverage, delay, missed detections),
     not on the avoidance."""
     if detection is None:
@@ -415,9 +440,9 @@ def is_unavoidable(scenario: Scenario, detection: DetectionState | None) -> bool
         return False  # it never comes in
     enter, leave = crossing
     taus = np.append(np.arange(max(0.0, enter), leave, _VERDICT_STEP_S), leave)
-    needed = radius - np.linalg.norm(r0 + np.outer(taus, v_rel), axis=1)
-    reachable = deviation_bound(scenario, taus, initial_tilt_rad=detection.tilt_rad)
-    return bool(np.any(needed > reachable))
+    horizontal, vertical = deviation_bounds(scenario, taus, initial_tilt_rad=detection.tilt_rad)
+    farthest = farthest_reachable(r0 + np.outer(taus, v_rel), horizontal, vertical)
+    return bool(np.any(farthest < radius))
 
 
 def draw_encounter(
