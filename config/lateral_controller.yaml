@@ -37,6 +37,6 @@ lateral_controller:
       # controller sample time (the VPC's Ts) [s] (range 0.001 … 1)
       sample_time_s: 0.04
       # reference model a new speed reference is flown along (with feed-forward); 0: a step [s] (range 0 … 10)
-      reference_time_constant_s: 0.1
+      reference_time_constant_s: 0.03
       # share of max_tilt_rad the reference model's acceleration may take (range 0.01 … 1)
       feedforward_tilt_fraction: 0.8

@@ -47,7 +47,7 @@ class LqriSettings:
     # unavoidable verdict assumes it can)
     max_tilt_rad: float = math.radians(25.0)
     sample_time_s: float = 0.04
-    reference_time_constant_s: float = 0.1  # reference model; 0: the reference as a step
+    reference_time_constant_s: float = 0.03  # reference model; 0: the reference as a step
     feedforward_tilt_fraction: float = 0.8  # of max_tilt_rad, for the model's acceleration
 
     def __post_init__(self) -> None:
