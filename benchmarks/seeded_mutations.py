@@ -505,6 +505,13 @@ MUTATIONS = [
         ("test/test_avoider.py",),
     ),
     Mutation(
+        "lqri_reference_model_slow",
+        f"{PKG}/core/lqri.py",
+        "    reference_time_constant_s: float = 0.03  #",
+        "    reference_time_constant_s: float = 0.1  #",
+        ("test/test_lqri.py",),
+    ),
+    Mutation(
         "unavoidable_never",
         f"{PKG}/sim/encounters.py",
         "    return bool(np.any(farthest < radius))",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import control
@@ -127,6 +128,30 @@ def test_a_speed_change_follows_the_reference_model_on_the_exact_model(b, v0, re
     for _ in range(5):
         v_step += b * step.step(v_step, ref) * Ts
     assert abs(speeds[5] - ref) < 0.6 * abs(v_step - ref)
+
+
+def test_a_back_off_is_flown_at_the_feed_forward_cap():
+    """The edge escape's back-off, 0.2 → −0.2 m/s: on the exact model (v̇ = b u, b = −g)
+    the speed changes at the cap, 0.8 · θ_max · g, from the first sample and is within 5 %
+    of the new speed by 0.16 s (4 samples; the cap alone needs 0.4 / (0.8 θ_max g) ≈ 0.12 s).
+    Along the former exponential of 0.1 s it is still 20 % short then."""
+    settings = LqriSettings()
+    axis = LqriAxis(-G, settings)
+    Ts, v = settings.sample_time_s, 0.2
+    axis.step(v, v)
+    cap = settings.feedforward_tilt_fraction * settings.max_tilt_rad * G
+    speeds = []
+    for _ in range(6):
+        v += -G * axis.step(v, -0.2) * Ts
+        speeds.append(v)
+    assert speeds[0] == pytest.approx(0.2 - cap * Ts)
+    assert abs(speeds[3] + 0.2) < 0.05 * 0.4
+    slow = LqriAxis(-G, dataclasses.replace(settings, reference_time_constant_s=0.1))
+    v = 0.2
+    slow.step(v, v)
+    for _ in range(4):
+        v += -G * slow.step(v, -0.2) * Ts
+    assert abs(v + 0.2) > 0.2 * 0.4
 
 
 def test_in_steady_flight_the_feed_forward_changes_nothing():
