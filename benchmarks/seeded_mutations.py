@@ -715,7 +715,7 @@ MUTATIONS = [
     Mutation(
         "side_escape_also_in_a_limited_view",
         f"{PKG}/core/vpc/avoider.py",
-        "            and not _limited(self._view)  # (a forward camera has the edge escape)",
+        "            and not _limited(view)  # (a forward camera has the edge escape)",
         "",
         ("test/test_avoider.py",),
     ),
@@ -732,6 +732,27 @@ MUTATIONS = [
         "            self._bearing_watch.restart(state.time_s)\n"
         "            self._watch_again_at = None",
         "            self._watch_again_at = None",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "side_escape_climb_at_engagement_only",
+        f"{PKG}/core/vpc/avoider.py",
+        "            and not self._passed_memory\n",
+        "            and False\n",
+        ("test/test_avoider.py", "test/test_encounter_classes.py"),
+    ),
+    Mutation(
+        "side_escape_climb_for_a_passed_object",
+        f"{PKG}/core/vpc/avoider.py",
+        "            and not self._passed_memory\n",
+        "            and True\n",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "side_escape_climb_backs_off_before_the_engagement",
+        f"{PKG}/core/vpc/avoider.py",
+        "        if self._early_side:  # (before its engagement: the climb only)",
+        "        if False:",
         ("test/test_avoider.py",),
     ),
 ]

@@ -797,9 +797,15 @@ def test_an_object_at_the_edge_from_the_first_frames_did_not_come_in():
     ids=["full-coverage", "off"],
 )
 def test_no_edge_escape_without_a_limited_view_or_when_off(avoider):
+    """No edge escape; the whole sphere seen, the side escape's climb is what starts (its
+    own tests below), never a back-off before the engagement."""
     t = _looking(avoider)
     out = avoider.step(_state(t), _feature(t, 85.0, 35.0))
-    assert out.forward_speed_ref == pytest.approx(0.2) and abs(out.v_down_ref) < 1e-9
+    assert out.forward_speed_ref == pytest.approx(0.2)
+    assert avoider.counters.edge_escapes == 0 and "edge_escape" not in out.events
+    assert ("side_escape_started" in out.events) is (not _limited_view_of(avoider))
+    if _limited_view_of(avoider):
+        assert abs(out.v_down_ref) < 1e-9
 
 
 def test_an_edge_escape_without_an_engagement_is_held_then_called_off():
@@ -862,6 +868,68 @@ def test_a_stop_just_below_the_floor_flies_on_at_the_floor_not_below_it():
     out = avoider.step(dataclasses.replace(_state(t), position_ned=low), None)
     assert out.mode is Mode.RESUME
     assert out.v_down_ref == pytest.approx(-0.03)  # 1/s × the 3 cm up to 0.3 m
+
+
+def _limited_view_of(avoider: VpcAvoider) -> bool:
+    return bool(avoider._coverage)  # (empty: the whole sphere is seen)
+
+
+def test_a_side_escape_climbs_from_the_first_detection_and_decides_at_the_engagement():
+    """The whole sphere seen, an object 60° off the nose: the climb starts with its first
+    detection (v_z bound, speed held: no back-off before the window is judged), reported
+    once; the engagement a window later counts the side escape and starts the back-off."""
+    avoider = VpcAvoider(VpcSettings())
+    t = _looking(avoider)
+    first = avoider.step(_state(t), _feature(t, 85.0, 60.0))
+    assert first.mode is Mode.CRUISE and "side_escape_started" in first.events
+    assert first.forward_speed_ref == pytest.approx(0.2)
+    assert first.v_down_ref == pytest.approx(-0.4)
+    assert avoider.counters.side_escapes == 0
+    outputs = [first]
+    while avoider.mode is Mode.CRUISE:
+        t += 0.04
+        outputs.append(avoider.step(_state(t), _feature(t, 85.0, 60.0)))
+    assert sum("side_escape_started" in o.events for o in outputs) == 1
+    assert all(o.v_down_ref < -0.3 for o in outputs)
+    assert all(o.forward_speed_ref == pytest.approx(0.2) for o in outputs[:-1])
+    engaged = outputs[-1]
+    assert "engaged" in engaged.events and "side_escape" in engaged.events
+    assert engaged.forward_speed_ref == pytest.approx(-0.2)
+    assert avoider.counters.side_escapes == 1
+
+
+def test_a_side_escape_climb_is_called_off_when_the_window_never_completes():
+    """Seen once off the nose, then nothing: climbing until ``max_hold_s`` past that
+    detection, then back to the held altitude (called off, reported once)."""
+    avoider = VpcAvoider(VpcSettings())
+    t = _looking(avoider)
+    avoider.step(_state(t), _feature(t, 85.0, 60.0))
+    hold = avoider.settings.avoidance.max_hold_s
+    seen_at, outputs = t, []
+    while t < seen_at + hold + 0.5:
+        t += 0.04
+        outputs.append(avoider.step(_state(t), None))
+    during = [o for o in outputs if o.time_s < seen_at + hold - 1e-9]
+    after = [o for o in outputs if o.time_s > seen_at + hold + 0.05]
+    assert all(o.v_down_ref < -0.3 for o in during)
+    assert all(abs(o.v_down_ref) < 1e-9 for o in after)
+    assert sum("side_escape_called_off" in o.events for o in outputs) == 1
+    assert avoider.mode is Mode.CRUISE and avoider.counters.engagements == 0
+
+
+def test_no_side_escape_climb_near_the_nose_or_for_an_object_remembered_as_passed():
+    """Near the nose (10°): no climb before the engagement. Off the nose but remembered as
+    passed (after an engagement, its line of sight drifting aft): none either."""
+    near = VpcAvoider(VpcSettings())
+    t = _looking(near)
+    out = near.step(_state(t), _feature(t, 85.0, 10.0))
+    assert "side_escape_started" not in out.events and abs(out.v_down_ref) < 1e-9
+    passed = VpcAvoider(VpcSettings())
+    t = _looking(passed)
+    passed.counters.engagements = 1  # (an engagement before)
+    passed._passed_memory = True  # its window showed the object drifting aft
+    out = passed.step(_state(t), _feature(t, 85.0, 120.0))
+    assert "side_escape_started" not in out.events and abs(out.v_down_ref) < 1e-9
 
 
 def _side_escape_run(avoider: VpcAvoider, gammas, yaw_rate: float = 0.0, until: float = 4.0):

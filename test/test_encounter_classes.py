@@ -58,3 +58,18 @@ def test_objects_first_seen_a_few_seconds_out_are_kept_by_the_side_escape(class_
     avoidance = dataclasses.replace(scenario.vpc.avoidance, side_escape_bearing=math.pi)
     off = dataclasses.replace(scenario, vpc=dataclasses.replace(scenario.vpc, avoidance=avoidance))
     assert run_scenario(off).metrics["min_range_m"] < 0.3  # the spiral alone: met
+
+
+@pytest.mark.parametrize("seed", [286, 430])
+def test_an_overtaker_first_seen_at_the_sphere_is_kept_by_a_climb_from_its_first_detection(
+    seed,
+):
+    """An object overtaking at 1.3–1.6× first seen 0.2–0.6 s before it enters the sphere,
+    closing at under 0.15 m/s: the side escape's climb, started at the first detection
+    rather than a 0.4 s window later, keeps it (started at the engagement it came within
+    0.48 m: the seeded mutation ``side_escape_climb_at_engagement_only``)."""
+    scenario, params = draw_encounter(CLOSE, "overtaking", seed)
+    assert 1.3 < params["speed_ratio"] < 1.6 and params["time_to_sphere_s"] < 0.6
+    result = run_scenario(scenario)
+    assert not result.metrics["violated_safety"], f"min {result.metrics['min_range_m']:.3f} m"
+    assert any(name == "side_escape_started" for _, name in result.events)

@@ -167,6 +167,9 @@ class VpcAvoider:
         # until _backoff_until (s) while the object is forward of the beam; the
         # constant-bearing watch starts again at _watch_again_at.
         self._side_escape = False
+        # The vertical escape now flown was begun at the window's first detection of an object
+        # off the nose (the side escape's climb, before its engagement decides the rest).
+        self._early_side = False
         self._backoff_until = -math.inf
         self._watch_again_at: float | None = None
         self._started_at = math.nan  # time of the first step
@@ -226,6 +229,7 @@ class VpcAvoider:
             if self._passed_before_engaging():
                 self._window.clear()
                 self._escape_down = None
+                self._early_side = False
                 self.counters.passed_ignored += 1
                 if not self._passed_reported:  # one event per re-arm, the count for all
                     events.append("passed_object_ignored")
@@ -256,7 +260,9 @@ class VpcAvoider:
             not self._window or state.time_s - self._window[-1][0] > a.max_hold_s
         ):
             self._escape_down = None
-            events.append("edge_escape_called_off")
+            escape = "side" if self._early_side else "edge"
+            events.append(f"{escape}_escape_called_off")
+            self._early_side = False
         if self._escape_down is None or self.hold is None:
             return self._cruise_output(state, events)
         target = FlightCondition(self.hold.yaw, self._escape_down, self._escape_speed(state))
@@ -289,7 +295,11 @@ class VpcAvoider:
         its vertical escape starts at once, not after the window (0.4 s can be a third of
         the time left); the side comes from its σ as in choose_references. One seen there
         within a window of the avoider's start did not come in — it was there, as far as
-        anything tells — and gets none."""
+        anything tells — and gets none. Where every azimuth is seen, an object first seen off
+        the nose (``side_escape_bearing``) likewise starts the side escape's climb (or
+        descent) at once, the speed held: the engagement, a window later, decides its side
+        from σ* and whether to back off (0.4 s of a few seconds' notice is an overtaker's
+        whole margin); an object remembered as passed gets none."""
         if (
             self._window
             and feature.time_s - self._window[-1][0]
@@ -306,15 +316,27 @@ class VpcAvoider:
             if self._escape_down is not None:
                 self.counters.edge_escapes += 1
                 events.append("edge_escape")
+        elif (
+            len(self._window) == 1
+            and self._escape_down is None
+            and not self._passed_memory
+            and self._side_escape_applies(
+                feature, box_for(self._coverage, feature.sigma, feature.gamma)
+            )
+        ):
+            self._escape_down = self._escape_altitude(climb=object_below(a, feature.sigma))
+            if self._escape_down is not None:
+                self._early_side = True
+                events.append("side_escape_started")
         return feature.time_s - self._window[0][0] >= self.settings.avoidance.engage_window_s
 
-    def _side_escape_applies(self, feature: FeatureMeasurement) -> bool:
-        """Is an engagement on ``feature`` escaped vertically at once (side_escape_bearing:
-        off the nose, in a view that sees every azimuth, s* chosen per encounter)?"""
+    def _side_escape_applies(self, feature: FeatureMeasurement, view: CoverageBox | None) -> bool:
+        """Is ``feature`` escaped vertically at once (side_escape_bearing: off the nose, in a
+        ``view`` that sees every azimuth, s* chosen per encounter)?"""
         a = self.settings.avoidance
         return (
             a.reference_mode != "fixed"  # (a given s* is flown as given)
-            and not _limited(self._view)  # (a forward camera has the edge escape)
+            and not _limited(view)  # (a forward camera has the edge escape)
             and abs(wrap_scalar(feature.gamma)) >= a.side_escape_bearing
         )
 
@@ -336,10 +358,13 @@ class VpcAvoider:
         edge_entry = self._edge_entry(feature)
         sigma_ref, gamma_ref = choose_references(a, self._window, feature, edge_entry=edge_entry)
         self._free_reference = (sigma_ref, gamma_ref)  # s* before the view's bounds
-        if self._escape_down is not None:  # (begun at the window's first detection)
+        early, self._early_side = self._early_side, False
+        if early:  # the side escape's climb, begun at the first detection: decided here
+            self._escape_down = None
+        if self._escape_down is not None:  # (an edge escape, begun at the first detection)
             self._escape_down = self._escape_altitude(climb=sigma_ref < math.pi / 2)
         self._side_escape, self._backoff_until, self._watch_again_at = False, -math.inf, None
-        if self._escape_down is None and self._side_escape_applies(feature):
+        if self._escape_down is None and (early or self._side_escape_applies(feature, self._view)):
             self._escape_down = self._escape_altitude(climb=sigma_ref < math.pi / 2)
             if self._escape_down is not None:
                 self._side_escape = True
@@ -591,6 +616,8 @@ class VpcAvoider:
         """Forward speed (m/s) flown during a vertical escape: backing off (or as
         ``edge_escape_speed_ratio`` says) — a side escape only while it backs off."""
         a, m = self.settings.avoidance, self.settings.model
+        if self._early_side:  # (before its engagement: the climb only)
+            return m.forward_speed_mps
         if self._side_escape and not self._side_escape_backs_off(state):
             return m.forward_speed_mps
         return a.edge_escape_speed_ratio * m.forward_speed_mps
