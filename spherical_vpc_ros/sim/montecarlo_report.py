@@ -225,9 +225,10 @@ def _markdown(stats: dict[str, Any], title: str, with_roc: bool) -> str:
         "Violations: minimum range inside the safety sphere; interval: exact 95 % "
         "(Clopper–Pearson). Miss distance = minimum range over the run. Unavoidable: no "
         "detection, the sphere broken before the first, or from the run's state then the "
-        "object, both flying straight on, at some instant closer than R by more than the "
-        "aircraft can be off its path by then inside the avoider's envelope and acceleration "
-        "limits (sim.encounters.is_unavoidable); counted in the violations, and apart.",
+        "object, both flying straight on, at some instant inside R wherever the aircraft "
+        "could be by then inside the avoider's envelope and acceleration limits (its reach "
+        "across and up or down bounded apart; sim.encounters.is_unavoidable); counted in the "
+        "violations, and apart.",
         "",
         "| class | runs | violations | rate [95 % CI] | unavoidable (violated) | "
         "avoidable violations [95 % CI] | miss min / p5 / median (m) | "
