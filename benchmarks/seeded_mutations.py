@@ -742,6 +742,13 @@ MUTATIONS = [
         ("test/test_avoider.py", "test/test_encounter_classes.py"),
     ),
     Mutation(
+        "side_escape_climb_from_the_first_detection_with_a_rig",
+        f"{PKG}/core/vpc/avoider.py",
+        "            and not self._coverage  # (a rig's edge in σ:",
+        "            and True  # (a rig's edge in σ:",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
         "side_escape_climb_for_a_passed_object",
         f"{PKG}/core/vpc/avoider.py",
         "            and not self._passed_memory\n",

@@ -898,6 +898,22 @@ def test_a_side_escape_climbs_from_the_first_detection_and_decides_at_the_engage
     assert avoider.counters.side_escapes == 1
 
 
+def test_with_a_rig_the_side_escape_climbs_from_the_engagement_only():
+    """A rig that sees every azimuth but a band of σ (a fisheye pair's, 42–138°): no climb
+    before the engagement (it can take an object near the band's edge out of view); the
+    engagement still escapes vertically and backs off."""
+    avoider = VpcAvoider(
+        VpcSettings().with_overrides(avoidance={"coverage_deg": [42.0, 138.0, -180.0, 180.0]})
+    )
+    t, outputs = _looking(avoider), []
+    while avoider.mode is Mode.CRUISE:
+        outputs.append(avoider.step(_state(t), _feature(t, 85.0, 60.0)))
+        t += 0.04
+    assert all("side_escape_started" not in o.events for o in outputs)
+    assert all(abs(o.v_down_ref) < 1e-9 for o in outputs[:-1])
+    assert "side_escape" in outputs[-1].events and outputs[-1].v_down_ref == pytest.approx(-0.4)
+
+
 def test_a_side_escape_climb_is_called_off_when_the_window_never_completes():
     """Seen once off the nose, then nothing: climbing until ``max_hold_s`` past that
     detection, then back to the held altitude (called off, reported once)."""

@@ -296,11 +296,14 @@ class VpcAvoider:
         its vertical escape starts at once, not after the window (0.4 s can be a third of
         the time left); the side comes from its σ as in choose_references. One seen there
         within a window of the avoider's start did not come in — it was there, as far as
-        anything tells — and gets none. Where every azimuth is seen, an object first seen off
-        the nose (``side_escape_bearing``) likewise starts the side escape's climb (or
-        descent) at once, the speed held: the engagement, a window later, decides its side
-        from σ* and whether to back off (0.4 s of a few seconds' notice is an overtaker's
-        whole margin); an object remembered as passed gets none."""
+        anything tells — and gets none. Where the whole sphere is seen (the virtual point),
+        an object first seen off the nose (``side_escape_bearing``) likewise starts the side
+        escape's climb (or descent) at once, the speed held: the engagement, a window later,
+        decides its side from σ* and whether to back off (0.4 s of a few seconds' notice is
+        an overtaker's whole margin); an object remembered as passed gets none. Not with a
+        rig, which sees every azimuth but not every σ: a descent from an object seen once
+        near the zenith took it out of a fisheye pair's view, and the call-off then climbed
+        back towards it (met at 0.43 m, kept at 2.1 m with the climb from the engagement)."""
         if (
             self._window
             and feature.time_s - self._window[-1][0]
@@ -320,10 +323,9 @@ class VpcAvoider:
         elif (
             len(self._window) == 1
             and self._escape_down is None
+            and not self._coverage  # (a rig's edge in σ: the climb can take it out of view)
             and not self._passed_memory
-            and self._side_escape_applies(
-                feature, box_for(self._coverage, feature.sigma, feature.gamma)
-            )
+            and self._side_escape_applies(feature, None)
         ):
             self._escape_down = self._escape_altitude(climb=object_below(a, feature.sigma))
             if self._escape_down is not None:
