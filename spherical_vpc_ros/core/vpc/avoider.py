@@ -19,8 +19,9 @@
   (J starts large) and that window has been judged. Vertical escapes (beyond the paper):
   an object first seen at a limited view's edge (the *edge escape*) or, where every
   azimuth is seen, one first seen off the nose (the *side escape*) is climbed or descended
-  away from at once, from that first detection, and backed off from (the side escape from
-  its engagement, while the object is forward of the beam).
+  away from at once — from that first detection (the side escape with a rig from its
+  engagement) — and backed off from (the side escape from its engagement, while the
+  object is forward of the beam).
 * HOLD – the feature has been lost for longer than ``lost_feature_timeout_s`` (after being
   predicted with the model until then) and ``on_feature_lost = hold``: stop forward motion,
   hold altitude and heading until it is seen again (then AVOID resumes) — for at most
