@@ -758,8 +758,8 @@ MUTATIONS = [
     Mutation(
         "side_escape_climb_backs_off_before_the_engagement",
         f"{PKG}/core/vpc/avoider.py",
-        "        if self._early_side:  # (before its engagement: the climb only)",
-        "        if False:",
+        "        if self._early_side or (self._side_escape",
+        "        if (self._side_escape",
         ("test/test_avoider.py",),
     ),
 ]

@@ -362,21 +362,21 @@ class VpcAvoider:
         edge_entry = self._edge_entry(feature)
         sigma_ref, gamma_ref = choose_references(a, self._window, feature, edge_entry=edge_entry)
         self._free_reference = (sigma_ref, gamma_ref)  # s* before the view's bounds
+        # A vertical escape begun at the window's first detection (an edge escape, or a side
+        # escape's climb) or a side escape beginning now: its side from σ* from here on.
         early, self._early_side = self._early_side, False
-        if early:  # the side escape's climb, begun at the first detection: decided here
-            self._escape_down = None
-        if self._escape_down is not None:  # (an edge escape, begun at the first detection)
-            self._escape_down = self._escape_altitude(climb=sigma_ref < math.pi / 2)
+        edge = self._escape_down is not None and not early
+        side = not edge and (early or self._side_escape_applies(feature, self._view))
         self._side_escape, self._backoff_until, self._watch_again_at = False, -math.inf, None
-        if self._escape_down is None and (early or self._side_escape_applies(feature, self._view)):
+        if edge or side:
             self._escape_down = self._escape_altitude(climb=sigma_ref < math.pi / 2)
-            if self._escape_down is not None:
-                self._side_escape = True
-                self.counters.side_escapes += 1
-                events.append("side_escape")
-                if not line_of_sight_turns_aft(self._window, feature):
-                    self._backoff_until = state.time_s + a.side_escape_backoff_s
-                    self._watch_again_at = self._backoff_until
+        if side and self._escape_down is not None:
+            self._side_escape = True
+            self.counters.side_escapes += 1
+            events.append("side_escape")
+            if not line_of_sight_turns_aft(self._window, feature):
+                self._backoff_until = state.time_s + a.side_escape_backoff_s
+                self._watch_again_at = self._backoff_until
         self._abandoned_view = None
         if self._view is not None:  # s* inside the rig's view: never lose it by design ...
             in_view = self._view.clip(sigma_ref, gamma_ref)
@@ -620,9 +620,8 @@ class VpcAvoider:
         """Forward speed (m/s) flown during a vertical escape: backing off (or as
         ``edge_escape_speed_ratio`` says) — a side escape only while it backs off."""
         a, m = self.settings.avoidance, self.settings.model
-        if self._early_side:  # (before its engagement: the climb only)
-            return m.forward_speed_mps
-        if self._side_escape and not self._side_escape_backs_off(state):
+        # (a side escape's climb before its engagement: the climb only)
+        if self._early_side or (self._side_escape and not self._side_escape_backs_off(state)):
             return m.forward_speed_mps
         return a.edge_escape_speed_ratio * m.forward_speed_mps
 
