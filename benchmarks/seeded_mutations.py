@@ -634,6 +634,27 @@ MUTATIONS = [
         COVERAGE_TESTS,
     ),
     Mutation(
+        "edge_sidestep_towards_the_object",
+        f"{PKG}/core/vpc/avoider.py",
+        "        away = -math.sin(feature.gamma)  # the lateral part of −(cos γ, sin γ)",
+        "        away = math.sin(feature.gamma)  # the lateral part of −(cos γ, sin γ)",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "edge_sidestep_outlives_a_called_off_escape",
+        f"{PKG}/core/vpc/avoider.py",
+        "            self._escape_down = None\n            self._end_sidestep()\n",
+        "            self._escape_down = None\n",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "edge_sidestep_at_a_sigma_edge_too",
+        f"{PKG}/core/coverage.py",
+        "        if to_sigma_edge < min(to_min, to_max):\n            return 0\n",
+        "",
+        ("test/test_coverage.py", "test/test_avoider.py"),
+    ),
+    Mutation(
         "edge_escape_thrust_ignored_in_avoid",
         f"{PKG}/core/vpc/avoider.py",
         "            if self._escape_climbs() == (escape.thrust_n > thrust):",

@@ -68,6 +68,10 @@ vpc_avoider:
       escape_vertical_speed_gain: 8.0
       # forward speed during the edge escape (until the object is lost at the view's edge or the stop), as a multiple of model.forward_speed_mps: −1 backs off at cruise speed, 0 stops, 1 flies on (range -1 … 1)
       edge_escape_speed_ratio: -1.0
+      # side-step of an edge entry at a side (azimuth) edge: lateral speed away from the object, this × model.forward_speed_mps × |sin γ₀|, for edge_sidestep_s from its first detection; 0 = off (range 0 … 2)
+      edge_sidestep_speed_ratio: 1.5
+      # how long an edge entry's side-step lasts from its first detection; 0 = off [s] (range 0 … 60)
+      edge_sidestep_s: 1.0
       # side escape: an object first seen at least this far off the nose where the view sees every azimuth is escaped vertically from its engagement on (as the edge escape) and, unless its line of sight already turns aft, backed off from while forward of the beam; π = off [rad] (range 0 … 3.14159)
       side_escape_bearing: 0.34906585
       # longest back-off of a side escape (the constant-bearing watch starts again then) [s] (range 0 … 60)

@@ -756,7 +756,8 @@ def test_an_edge_entry_escapes_vertically_and_backs_off_from_its_first_detection
     t = _looking(avoider)
     first = avoider.step(_state(t), _feature(t, sigma_deg, 35.0))
     assert first.mode is Mode.CRUISE  # the window (0.4 s) has only begun
-    assert first.events == ("edge_escape",) and avoider.counters.edge_escapes == 1
+    assert first.events == ("edge_escape", "edge_sidestep")
+    assert avoider.counters.edge_escapes == 1
     assert first.forward_speed_ref == pytest.approx(-0.2)
     assert first.v_down_ref == pytest.approx(-0.4 if climbs else 0.4)
     assert first.thrust_n == pytest.approx(hi if climbs else lo)
@@ -772,6 +773,58 @@ def test_an_edge_entry_escapes_vertically_and_backs_off_from_its_first_detection
     t = _looking(inside)
     out = inside.step(_state(t), _feature(t, sigma_deg, 10.0))
     assert out.forward_speed_ref == pytest.approx(0.2) and abs(out.v_down_ref) < 1e-9
+
+
+@pytest.mark.parametrize("gamma_deg", [35.0, -36.0])
+def test_an_edge_entry_at_a_side_edge_steps_away_from_the_object(gamma_deg):
+    """Come in at a side edge: for edge_sidestep_s from its first detection (CRUISE, then
+    AVOID) the lateral reference is ratio·v·(−sin γ₀) — away from the object, the
+    direction that takes the range rate up first; then 0 again."""
+    avoider = _forward_view_avoider()
+    a, v = avoider.settings.avoidance, avoider.settings.model.forward_speed_mps
+    expected = -a.edge_sidestep_speed_ratio * v * math.sin(math.radians(gamma_deg))
+    assert abs(expected) > 0.1 and math.copysign(1.0, expected) == -math.copysign(1.0, gamma_deg)
+    t = first_t = _looking(avoider)
+    modes = set()
+    while t < first_t + a.edge_sidestep_s - 0.02:
+        out = avoider.step(_state(t), _feature(t, 88.0, gamma_deg))
+        assert out.lateral_speed_ref == pytest.approx(expected)
+        modes.add(out.mode)
+        t += 0.04
+    assert modes == {Mode.CRUISE, Mode.AVOID}
+    while t < first_t + a.edge_sidestep_s + 0.2:
+        out = avoider.step(_state(t), _feature(t, 88.0, gamma_deg))
+        t += 0.04
+    assert out.mode is Mode.AVOID and out.lateral_speed_ref == 0.0
+    assert [e for _, e in avoider.counters.events].count("edge_sidestep") == 1
+
+
+@pytest.mark.parametrize(
+    ("avoidance", "sigma_deg", "gamma_deg"),
+    [
+        ({}, 72.0, 20.0),  # at the σ edge (2° inside): the vertical escape only
+        ({"edge_sidestep_speed_ratio": 0.0}, 88.0, 35.0),  # off
+        ({"edge_sidestep_s": 0.0}, 88.0, 35.0),  # off
+    ],
+)
+def test_no_sidestep_at_a_sigma_edge_or_when_off(avoidance, sigma_deg, gamma_deg):
+    avoider = _forward_view_avoider(**avoidance)
+    t = _looking(avoider)
+    out = avoider.step(_state(t), _feature(t, sigma_deg, gamma_deg))
+    assert "edge_escape" in out.events and "edge_sidestep" not in out.events
+    assert out.lateral_speed_ref == 0.0
+
+
+def test_a_called_off_edge_escape_ends_its_sidestep():
+    """A glimpse at the side edge, then nothing for longer than max_hold_s while the
+    side-step would still last: the call-off ends both."""
+    avoider = _forward_view_avoider(edge_sidestep_s=10.0)
+    t = _looking(avoider)
+    assert avoider.step(_state(t), _feature(t, 88.0, 35.0)).lateral_speed_ref < -0.1
+    hold_s = avoider.settings.avoidance.max_hold_s
+    assert avoider.step(_state(t + hold_s - 0.1), None).lateral_speed_ref < -0.1
+    after = avoider.step(_state(t + hold_s + 0.1), None)
+    assert after.events == ("edge_escape_called_off",) and after.lateral_speed_ref == 0.0
 
 
 def test_an_object_at_the_edge_from_the_first_frames_did_not_come_in():

@@ -92,6 +92,26 @@ def test_a_box_across_the_back_contains_clips_and_measures_on_the_circle():
     assert box_for([], 1.0, 0.0) is None
 
 
+@pytest.mark.parametrize(
+    ("sigma_deg", "gamma_deg", "side"),
+    [
+        (90.0, 35.0, 1),  # 5° from γ_max, 30° from either σ edge
+        (90.0, -38.0, -1),  # 2° from γ_min
+        (90.0, 47.0, 1),  # beyond γ_max
+        (90.0, -175.0, -1),  # beyond the arc, nearer γ_min (135° away, γ_max 140°)
+        (62.0, 30.0, 0),  # 2° from σ_min, 10° from γ_max: a σ edge
+        (125.0, 38.0, 0),  # beyond σ_max by 5°, 2° inside γ_max
+        (90.0, 15.0, 1),  # 25° from γ_max, 30° from the σ edges
+        (90.0, 0.0, 0),  # the middle: nearer the σ edges (30° vs 40°)
+    ],
+)
+def test_the_nearest_edge_of_a_box_in_azimuth(sigma_deg, gamma_deg, side):
+    front = CoverageBox(DEG(60.0), DEG(120.0), DEG(-40.0), DEG(40.0))
+    assert front.azimuth_edge_side(DEG(sigma_deg), DEG(gamma_deg)) == side
+    ring = CoverageBox(DEG(60.0), DEG(120.0), -math.pi, math.pi)
+    assert ring.azimuth_edge_side(DEG(sigma_deg), DEG(gamma_deg)) == 0  # every azimuth
+
+
 def test_flat_form_round_trips_and_refuses_bad_boxes():
     boxes = (CoverageBox(0.5, 2.5, -1.0, 1.0), CoverageBox(1.0, 2.0, 2.0, 4.0))
     assert boxes_from_flat(flat_from_boxes(boxes)) == boxes

@@ -94,6 +94,20 @@ class CoverageBox:
             depth = min(depth, g - self.gamma_min, self.gamma_max - g)
         return depth
 
+    def azimuth_edge_side(self, sigma: float, gamma: float) -> int:
+        """Which edge of the box is nearest (σ, γ): +1 its γ_max edge, −1 its γ_min edge,
+        0 a σ edge (or none: the box covers every azimuth). Beyond the arc, the nearer end."""
+        if self.full_circle:
+            return 0
+        g = self.on_arc(gamma)
+        if g > self.gamma_max:
+            return 1 if g - self.gamma_max <= self.gamma_min + TWO_PI - g else -1
+        to_min, to_max = g - self.gamma_min, self.gamma_max - g
+        to_sigma_edge = min(sigma - self.sigma_min, self.sigma_max - sigma)  # < 0 beyond one
+        if to_sigma_edge < min(to_min, to_max):
+            return 0
+        return 1 if to_max <= to_min else -1
+
     def clip(self, sigma: float, gamma: float) -> tuple[float, float]:
         """The point of the box nearest (σ, γ), γ on the box's arc."""
         s = min(max(sigma, self.sigma_min), self.sigma_max)

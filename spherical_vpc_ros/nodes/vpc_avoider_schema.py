@@ -188,6 +188,20 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         -1.0,
         1.0,
     ),
+    "avoidance.edge_sidestep_speed_ratio": (
+        "",
+        "side-step of an edge entry at a side (azimuth) edge: lateral speed away from the "
+        "object, this × model.forward_speed_mps × |sin γ₀|, for edge_sidestep_s from its "
+        "first detection; 0 = off",
+        0.0,
+        2.0,
+    ),
+    "avoidance.edge_sidestep_s": (
+        "s",
+        "how long an edge entry's side-step lasts from its first detection; 0 = off",
+        0.0,
+        60.0,
+    ),
     "avoidance.side_escape_bearing": (
         "rad",
         "side escape: an object first seen at least this far off the nose where the view "

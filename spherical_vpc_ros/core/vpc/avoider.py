@@ -34,7 +34,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import TypeGuard
 
@@ -174,6 +174,10 @@ class VpcAvoider:
         self._early_side = False
         self._backoff_until = -math.inf
         self._watch_again_at: float | None = None
+        # An edge entry's side-step (edge_sidestep_speed_ratio): the lateral speed reference
+        # (m/s, right positive) flown until _sidestep_until (s).
+        self._sidestep_speed = 0.0
+        self._sidestep_until = -math.inf
         self._started_at = math.nan  # time of the first step
         self._armed = False
         self._last_feature: FeatureMeasurement | None = None
@@ -232,6 +236,7 @@ class VpcAvoider:
                 self._window.clear()
                 self._escape_down = None
                 self._early_side = False
+                self._end_sidestep()
                 self.counters.passed_ignored += 1
                 if not self._passed_reported:  # one event per re-arm, the count for all
                     events.append("passed_object_ignored")
@@ -245,6 +250,7 @@ class VpcAvoider:
             output = self._cruise_output(state, events, self._resume_target)
         else:
             output = self._cruise(state, events)
+        output = self._with_sidestep(state, output)
         self._last_time = state.time_s
         self.last_output = output
         self._delay.record(state, output.thrust_n, output.yaw_rate_cmd)
@@ -262,6 +268,7 @@ class VpcAvoider:
             not self._window or state.time_s - self._window[-1][0] > a.max_hold_s
         ):
             self._escape_down = None
+            self._end_sidestep()
             escape = "side" if self._early_side else "edge"
             events.append(f"{escape}_escape_called_off")
             self._early_side = False
@@ -321,6 +328,7 @@ class VpcAvoider:
             if self._escape_down is not None:
                 self.counters.edge_escapes += 1
                 events.append("edge_escape")
+            self._start_sidestep(feature, events)
         elif (
             len(self._window) == 1
             and self._escape_down is None
@@ -333,6 +341,34 @@ class VpcAvoider:
                 self._early_side = True
                 events.append("side_escape_started")
         return feature.time_s - self._window[0][0] >= self.settings.avoidance.engage_window_s
+
+    def _start_sidestep(self, feature: FeatureMeasurement, events: list[str]) -> None:
+        """An edge entry at a side edge: step sideways away from the object.
+
+        Come in at a side edge, the object is close and its range still falls: the least
+        range comes within a few tenths of a second, before any turn acts. The range rate
+        grows fastest with the aircraft's velocity straight away from the line of sight,
+        −(cos γ, sin γ) (forward, right): the back-off gives its forward part, the side-step
+        its lateral part, −sin γ. (Of the 38 forward-camera escapes of 4000 encounters that
+        came within 10 cm of the sphere, 33 changed, all outwards, by 0.3–6.7 cm.)"""
+        a, m = self.settings.avoidance, self.settings.model
+        view = box_for(self._coverage, feature.sigma, feature.gamma)
+        side = 0 if view is None else view.azimuth_edge_side(feature.sigma, feature.gamma)
+        if side == 0 or a.edge_sidestep_speed_ratio == 0.0 or a.edge_sidestep_s == 0.0:
+            return
+        away = -math.sin(feature.gamma)  # the lateral part of −(cos γ, sin γ)
+        self._sidestep_speed = a.edge_sidestep_speed_ratio * m.forward_speed_mps * away
+        self._sidestep_until = feature.time_s + a.edge_sidestep_s
+        events.append("edge_sidestep")
+
+    def _end_sidestep(self) -> None:
+        self._sidestep_speed, self._sidestep_until = 0.0, -math.inf
+
+    def _with_sidestep(self, state: AircraftState, output: AvoiderOutput) -> AvoiderOutput:
+        """``output`` with the side-step's lateral speed while it lasts."""
+        if state.time_s >= self._sidestep_until or self.mode is Mode.RESUME:
+            return output
+        return replace(output, lateral_speed_ref=self._sidestep_speed)
 
     def _side_escape_applies(self, feature: FeatureMeasurement, view: CoverageBox | None) -> bool:
         """Is ``feature`` escaped vertically at once (side_escape_bearing: off the nose, in a
@@ -724,6 +760,7 @@ class VpcAvoider:
         result: SolveResult | None = None,
     ) -> AvoiderOutput:
         events.append(event)
+        self._end_sidestep()
         # The object may still be closing when the engagement ends: with a view limited in
         # azimuth, J_OPT ≤ ε holds it near a constant bearing inside the view (also after
         # the view was given up: it left on a collision course); an object first seen aft

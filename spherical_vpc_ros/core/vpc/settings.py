@@ -228,6 +228,13 @@ class AvoidanceSettings:
     # object came in ahead: backing off takes away the aircraft's share of the closing
     # speed and turns it into separation), 0 stops, 1 flies on.
     edge_escape_speed_ratio: float = -1.0
+    # An edge entry at a side (azimuth) edge is close, late and still closing: for
+    # edge_sidestep_s from its first detection the aircraft also steps sideways away from
+    # it, at edge_sidestep_speed_ratio × model.forward_speed_mps × |sin γ₀| (the lateral
+    # part of the direction straight away from the object). With the back-off, pitch and
+    # roll both turn the closing speed into separation. 0: off.
+    edge_sidestep_speed_ratio: float = 1.5
+    edge_sidestep_s: float = 1.0
     # An object first seen at least side_escape_bearing off the nose (|γ₀|) where the view
     # is not limited in azimuth (the virtual point, a rig seeing every azimuth) is escaped
     # vertically from its engagement on, as an edge entry is (edge_escape_altitude_m, away
@@ -333,6 +340,18 @@ class AvoidanceSettings:
             "avoidance.edge_escape_speed_ratio",
             "[−1, 1] (a multiple of the cruise speed)",
             self.edge_escape_speed_ratio,
+        )
+        _require(
+            0 <= self.edge_sidestep_speed_ratio <= 2.0,
+            "avoidance.edge_sidestep_speed_ratio",
+            "[0, 2] (a multiple of the cruise speed; 0: off)",
+            self.edge_sidestep_speed_ratio,
+        )
+        _require(
+            0 <= self.edge_sidestep_s < math.inf,
+            "avoidance.edge_sidestep_s",
+            "≥ 0 s",
+            self.edge_sidestep_s,
         )
         _require(
             0 <= self.side_escape_bearing <= math.pi,
