@@ -58,6 +58,8 @@ from spherical_vpc_ros.core.vpc.solver import SolveResult, VpcSolver
 
 #: A feature lost this close to (or beyond) its coverage box's edge has left the view (rad).
 VIEW_EDGE = math.radians(6.0)
+#: How near the return look's heading (rad) counts as looking along it.
+LOOK_HEADING_TOLERANCE = math.radians(5.0)
 #: How far the view bounds are widened around a feature that has drifted to their edge (rad).
 VIEW_SLACK = math.radians(3.0)
 
@@ -141,6 +143,7 @@ class AvoiderCounters:
     view_given_up: int = 0  # engagements whose view left no escape (flown unconstrained)
     edge_escapes: int = 0  # vertical escapes begun at an edge entry's first detection
     side_escapes: int = 0  # vertical escapes begun at an engagement on an object off the nose
+    return_looks: int = 0  # looks towards an object's side before flying the old heading
     events: list[tuple[float, str]] = field(default_factory=list)
 
 
@@ -178,6 +181,13 @@ class VpcAvoider:
         # (m/s, right positive) flown until _sidestep_until (s).
         self._sidestep_speed = 0.0
         self._sidestep_until = -math.inf
+        # The return look (return_look_angle): the side (±1, 0: none) of the object when the
+        # last engagement in a limited view ended, and, once re-armed, the heading CRUISE
+        # looks along, when it got there (None: turning) and when the look ends at the latest.
+        self._look_side = 0.0
+        self._look_yaw: float | None = None
+        self._look_reached_at: float | None = None
+        self._look_deadline = -math.inf
         self._started_at = math.nan  # time of the first step
         self._armed = False
         self._last_feature: FeatureMeasurement | None = None
@@ -226,6 +236,7 @@ class VpcAvoider:
             self._passed_reported = False
             self._escape_down = None  # back to the old course
             events.append("rearmed")
+            self._start_look(state, events)
         if (
             self.mode is Mode.CRUISE
             and fresh
@@ -272,12 +283,53 @@ class VpcAvoider:
             escape = "side" if self._early_side else "edge"
             events.append(f"{escape}_escape_called_off")
             self._early_side = False
-        if self._escape_down is None or self.hold is None:
+        heading = self._cruise_heading(state, events)
+        if self.hold is None:
             return self._cruise_output(state, events)
-        target = FlightCondition(self.hold.yaw, self._escape_down, self._escape_speed(state))
+        if self._escape_down is None:
+            return self._cruise_output(state, events, replace(self.hold, yaw=heading))
+        target = FlightCondition(heading, self._escape_down, self._escape_speed(state))
         return self._cruise_output(
             state, events, target, vertical_speed_gain=a.escape_vertical_speed_gain
         )
+
+    def _start_look(self, state: AircraftState, events: list[str]) -> None:
+        """Re-armed after an engagement in a limited view that left the object out of view
+        or at its edge: look towards its side before flying the old heading."""
+        a = self.settings.avoidance
+        side, self._look_side = self._look_side, 0.0
+        if side == 0.0 or self.hold is None or a.return_look_angle == 0.0:
+            return
+        if a.return_look_s == 0.0:
+            return
+        omega = max(
+            abs(self.settings.bounds.yaw_rate_cmd_min), self.settings.bounds.yaw_rate_cmd_max
+        )
+        self._look_yaw = wrap_scalar(self.hold.yaw + side * a.return_look_angle)
+        self._look_reached_at = None
+        # (at the yaw-rate bound any heading is reached within π/ω)
+        self._look_deadline = state.time_s + math.pi / omega + a.return_look_s
+        self.counters.return_looks += 1
+        events.append("return_look")
+
+    def _cruise_heading(self, state: AircraftState, events: list[str]) -> float:
+        """The heading CRUISE holds: the return look's while it lasts, else the old one."""
+        assert self.hold is not None
+        if self._look_yaw is None:
+            return self.hold.yaw
+        if self._look_reached_at is None and abs(wrap_scalar(state.yaw - self._look_yaw)) < (
+            LOOK_HEADING_TOLERANCE
+        ):
+            self._look_reached_at = state.time_s
+        a = self.settings.avoidance
+        reached = self._look_reached_at
+        if state.time_s >= self._look_deadline or (
+            reached is not None and state.time_s - reached >= a.return_look_s
+        ):
+            self._look_yaw = None
+            events.append("return_look_done")
+            return self.hold.yaw
+        return self._look_yaw
 
     def _passed_before_engaging(self) -> bool:
         """After an engagement, an object being left behind does not engage again: once its
@@ -438,6 +490,7 @@ class VpcAvoider:
             and gamma0 * gamma_ref < 0
         )
         self._losses = 0
+        self._look_yaw = None  # (a look that found something has done its job)
         self.reference = np.array([state.yaw, 0.0, 0.0, sigma_ref, gamma_ref])
         self.mode = Mode.AVOID
         self._engaged_at = state.time_s
@@ -779,6 +832,10 @@ class VpcAvoider:
             if still_closing and self.hold is not None
             else None
         )
+        limited = _limited(self._view) or _limited(self._abandoned_view)
+        if limited and self._predicted is not None and not self._first_seen_aft:
+            gamma = wrap_scalar(float(self._predicted[1]))
+            self._look_side = math.copysign(1.0, gamma) if abs(gamma) > 1e-3 else 0.0
         if self._view is not None:
             self.solver.set_feature_bounds(None, None)
             self._view = None
