@@ -634,6 +634,27 @@ MUTATIONS = [
         COVERAGE_TESTS,
     ),
     Mutation(
+        "return_look_away_from_the_objects_side",
+        f"{PKG}/core/vpc/avoider.py",
+        "        self._look_yaw = wrap_scalar(self.hold.yaw + side * a.return_look_angle)",
+        "        self._look_yaw = wrap_scalar(self.hold.yaw - side * a.return_look_angle)",
+        COVERAGE_TESTS + ("test/test_encounter_classes.py",),
+    ),
+    Mutation(
+        "return_look_never_started",
+        f"{PKG}/core/vpc/avoider.py",
+        "            self._start_look(state, events)\n",
+        "",
+        COVERAGE_TESTS + ("test/test_encounter_classes.py",),
+    ),
+    Mutation(
+        "return_look_held_for_ever",
+        f"{PKG}/core/vpc/avoider.py",
+        "            reached is not None and state.time_s - reached >= a.return_look_s",
+        "            reached is not None and state.time_s - reached >= math.inf",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
         "edge_sidestep_towards_the_object",
         f"{PKG}/core/vpc/avoider.py",
         "        away = -math.sin(feature.gamma)  # the lateral part of −(cos γ, sin γ)",

@@ -100,6 +100,10 @@ vpc_avoider:
       max_feature_losses: 3
       # detections ignored this long after RESUME [s] (range 0 … 10000)
       rearm_delay_s: 5.0
+      # return look: after an engagement in a view limited in azimuth that left the object out of view or at its edge, CRUISE first turns to the old heading plus this towards the object's side and holds it return_look_s, then flies the old heading; 0 = off [rad] (range 0 … 3.14159)
+      return_look_angle: 0.523598776
+      # how long the return look holds its heading once there; 0 = off [s] (range 0 … 60)
+      return_look_s: 2.0
       # after an engagement, an object aft and drifting aft does not engage again
       ignore_passed_objects: true
       # AVOID/HOLD ends (stop, resume) after this [s] (range 0.001 … 10000)

@@ -547,6 +547,81 @@ def test_a_feature_drifting_out_of_view_is_let_pass_not_chased():
     assert all(o.yaw_rate_cmd < -0.1 for o in hold[:5])
 
 
+def _lost_at_the_edge_and_rearmed(avoider: VpcAvoider, gamma_deg: float) -> tuple[float, object]:
+    """Engage an object at ``gamma_deg``, let it drift out past the view's edge, fly the
+    HOLD and RESUME out; the time and output of the re-arming step."""
+    t, _ = _engage(avoider, 75.0, gamma_deg)
+    side = math.copysign(1.0, gamma_deg)
+    for gamma in np.linspace(abs(gamma_deg), 44.0, 10):
+        avoider.step(_state(t), _feature(t, 75.0, side * float(gamma)))
+        t += 0.04
+    while True:
+        out = avoider.step(_state(t), None)
+        if "rearmed" in out.events:
+            return t, out
+        assert t < 60.0
+        t += 0.04
+
+
+@pytest.mark.parametrize("gamma_deg", [25.0, -25.0])
+def test_after_losing_an_object_at_the_edge_the_return_looks_towards_its_side(gamma_deg):
+    """Lost at the right (left) edge: once re-armed, CRUISE turns to the old heading + 30°
+    (− 30°), holds it 2 s from reaching it, then turns back to the old heading."""
+    avoider = _forward_view_avoider()
+    a = avoider.settings.avoidance
+    t, out = _lost_at_the_edge_and_rearmed(avoider, gamma_deg)
+    assert "return_look" in out.events and avoider.counters.return_looks == 1
+    side = math.copysign(1.0, gamma_deg)
+    look = side * a.return_look_angle
+    assert out.yaw_rate_cmd == pytest.approx(a.heading_gain * look)  # (flying yaw 0)
+    t += 0.04
+    reached_at = t
+    while t < reached_at + a.return_look_s - 0.05:  # along the look's heading: held
+        out = avoider.step(_state(t, yaw=look), None)
+        assert abs(out.yaw_rate_cmd) < 1e-9 and out.mode is Mode.CRUISE
+        t += 0.04
+    out = avoider.step(_state(reached_at + a.return_look_s + 0.01, yaw=look), None)
+    assert out.events == ("return_look_done",)
+    assert out.yaw_rate_cmd == pytest.approx(-a.heading_gain * look)  # back to the old one
+
+
+def test_a_return_look_that_never_gets_there_ends_at_its_deadline():
+    avoider = _forward_view_avoider()
+    a, b = avoider.settings.avoidance, avoider.settings.bounds
+    t, _ = _lost_at_the_edge_and_rearmed(avoider, 25.0)
+    deadline = t + math.pi / b.yaw_rate_cmd_max + a.return_look_s
+    assert avoider.step(_state(deadline - 0.05), None).yaw_rate_cmd > 0.1
+    out = avoider.step(_state(deadline + 0.01), None)
+    assert out.events == ("return_look_done",) and abs(out.yaw_rate_cmd) < 1e-9
+
+
+@pytest.mark.parametrize(
+    "avoider",
+    [
+        VpcAvoider(VpcSettings()),  # the whole sphere seen
+        _forward_view_avoider(return_look_angle=0.0),  # off
+        _forward_view_avoider(return_look_s=0.0),  # off
+    ],
+    ids=["full-coverage", "angle-off", "time-off"],
+)
+def test_no_return_look_with_the_whole_sphere_seen_or_when_off(avoider):
+    _, out = _lost_at_the_edge_and_rearmed(avoider, 25.0)
+    assert "return_look" not in out.events and avoider.counters.return_looks == 0
+    assert abs(out.yaw_rate_cmd) < 1e-9 or not _limited_view_of(avoider)
+
+
+def test_a_detection_during_the_return_look_engages_and_ends_the_look():
+    avoider = _forward_view_avoider()
+    t, _ = _lost_at_the_edge_and_rearmed(avoider, 25.0)
+    give_up = t + 2.0
+    while avoider.mode is Mode.CRUISE:
+        t += 0.04
+        out = avoider.step(_state(t), _feature(t, 80.0, 10.0))
+        assert t < give_up
+    assert out.mode is Mode.AVOID and "engaged" in out.events
+    assert avoider._look_yaw is None
+
+
 @pytest.mark.parametrize(
     ("limited", "gamma_deg", "flies_on"),
     # 35°: at the view's edge, the view is given up at once — and still flown on after

@@ -73,3 +73,24 @@ def test_an_overtaker_first_seen_at_the_sphere_is_kept_by_a_climb_from_its_first
     result = run_scenario(scenario)
     assert not result.metrics["violated_safety"], f"min {result.metrics['min_range_m']:.3f} m"
     assert any(name == "side_escape_started" for _, name in result.events)
+
+
+# One forward camera (90°): a slower crosser seen at the side from the start is turned away
+# from and lost at the view's edge; it is still crossing the old course when the aircraft
+# returns to it, out of view. The return look (the old heading + 30° towards the object's
+# side for 2 s) finds it again and engages.
+FORWARD = dataclasses.replace(MODEL, sensor_modes=("forward_camera",))
+
+
+@pytest.mark.parametrize("seed", [4722, 6322])
+def test_a_slower_crosser_lost_at_the_view_edge_is_looked_for_before_the_return(seed):
+    scenario, params = draw_encounter(FORWARD, "crossing_right", seed)
+    assert params["speed_ratio"] < 1.0 and params["first_in_view_s"] == 0.0
+    result = run_scenario(scenario)
+    names = [name for _, name in result.events]
+    assert "lost_at_view_edge" in names and "return_look" in names
+    assert not result.metrics["violated_safety"], f"min {result.metrics['min_range_m']:.3f} m"
+    assert result.metrics["min_range_m"] > 1.0
+    avoidance = dataclasses.replace(scenario.vpc.avoidance, return_look_angle=0.0)
+    off = dataclasses.replace(scenario, vpc=dataclasses.replace(scenario.vpc, avoidance=avoidance))
+    assert run_scenario(off).metrics["violated_safety"]  # met blind on the old course

@@ -559,6 +559,7 @@ class VpcAvoiderNode(ManagedCommandNode):
                 "views_given_up": avoider.counters.view_given_up,
                 "edge_escapes": avoider.counters.edge_escapes,
                 "side_escapes": avoider.counters.side_escapes,
+                "return_looks": avoider.counters.return_looks,
                 "last_solve_ms": f"{solve_ms:.3f}",
                 "compiled": avoider.solver.compiled,
             }

@@ -188,6 +188,20 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         -1.0,
         1.0,
     ),
+    "avoidance.return_look_angle": (
+        "rad",
+        "return look: after an engagement in a view limited in azimuth that left the object "
+        "out of view or at its edge, CRUISE first turns to the old heading plus this towards "
+        "the object's side and holds it return_look_s, then flies the old heading; 0 = off",
+        0.0,
+        PI,
+    ),
+    "avoidance.return_look_s": (
+        "s",
+        "how long the return look holds its heading once there; 0 = off",
+        0.0,
+        60.0,
+    ),
     "avoidance.edge_sidestep_speed_ratio": (
         "",
         "side-step of an edge entry at a side (azimuth) edge: lateral speed away from the "
