@@ -589,7 +589,9 @@ def test_a_return_look_that_never_gets_there_ends_at_its_deadline():
     avoider = _forward_view_avoider()
     a, b = avoider.settings.avoidance, avoider.settings.bounds
     t, _ = _lost_at_the_edge_and_rearmed(avoider, 25.0)
-    deadline = t + math.pi / b.yaw_rate_cmd_max + a.return_look_s
+    # a half turn at 0.8 rad/s, then settling at 1/s from 0.8 rad of error to 5°
+    turn = math.pi / b.yaw_rate_cmd_max + math.log(0.8 / math.radians(5.0)) / a.heading_gain
+    deadline = t + turn + a.return_look_s
     assert avoider.step(_state(deadline - 0.05), None).yaw_rate_cmd > 0.1
     out = avoider.step(_state(deadline + 0.01), None)
     assert out.events == ("return_look_done",) and abs(out.yaw_rate_cmd) < 1e-9

@@ -298,19 +298,23 @@ class VpcAvoider:
         or at its edge: look towards its side before flying the old heading."""
         a = self.settings.avoidance
         side, self._look_side = self._look_side, 0.0
-        if side == 0.0 or self.hold is None or a.return_look_angle == 0.0:
+        if side == 0.0 or self.hold is None or 0.0 in (a.return_look_angle, a.return_look_s):
             return
-        if a.return_look_s == 0.0:
-            return
-        omega = max(
-            abs(self.settings.bounds.yaw_rate_cmd_min), self.settings.bounds.yaw_rate_cmd_max
-        )
         self._look_yaw = wrap_scalar(self.hold.yaw + side * a.return_look_angle)
         self._look_reached_at = None
-        # (at the yaw-rate bound any heading is reached within π/ω)
-        self._look_deadline = state.time_s + math.pi / omega + a.return_look_s
+        self._look_deadline = state.time_s + self._look_turn_time() + a.return_look_s
         self.counters.return_looks += 1
         events.append("return_look")
+
+    def _look_turn_time(self) -> float:
+        """Time (s) the heading hold takes at most to come within the look's tolerance: a
+        turn of up to π at the slower yaw-rate bound ω, then the loop's exponential
+        settling from the error it saturates at, ω/k, to the tolerance (gain k)."""
+        a, b = self.settings.avoidance, self.settings.bounds
+        omega = min(abs(b.yaw_rate_cmd_min), b.yaw_rate_cmd_max)
+        saturated_below = omega / a.heading_gain  # (rad of heading error)
+        settle = math.log(max(saturated_below / LOOK_HEADING_TOLERANCE, 1.0)) / a.heading_gain
+        return math.pi / omega + settle
 
     def _cruise_heading(self, state: AircraftState, events: list[str]) -> float:
         """The heading CRUISE holds: the return look's while it lasts, else the old one."""
