@@ -21,14 +21,17 @@
   azimuth is seen, one first seen off the nose (the *side escape*) is climbed or descended
   away from at once — from that first detection (the side escape with a rig from its
   engagement) — and backed off from (the side escape from its engagement, while the
-  object is forward of the beam).
+  object is forward of the beam); an edge entry at a side edge also steps sideways away
+  from it for ``edge_sidestep_s``.
 * HOLD – the feature has been lost for longer than ``lost_feature_timeout_s`` (after being
   predicted with the model until then) and ``on_feature_lost = hold``: stop forward motion,
   hold altitude and heading until it is seen again (then AVOID resumes) — for at most
   ``max_hold_s``, and at most ``max_feature_losses`` times an engagement; then RESUME.
 * RESUME – after the stop: return to the flight condition held before detection; new
   detections are ignored for ``rearm_delay_s``, then CRUISE, where an object being left
-  behind (aft and drifting aft, ``ignore_passed_objects``) does not engage again.
+  behind (aft and drifting aft, ``ignore_passed_objects``) does not engage again. After an
+  engagement in a view limited in azimuth, CRUISE first looks towards the object's last
+  side (the *return look*, ``return_look_angle``) before it flies the old heading.
 """
 
 from __future__ import annotations
