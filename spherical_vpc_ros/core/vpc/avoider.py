@@ -61,6 +61,11 @@ from spherical_vpc_ros.core.vpc.solver import SolveResult, VpcSolver
 
 #: A feature lost this close to (or beyond) its coverage box's edge has left the view (rad).
 VIEW_EDGE = math.radians(6.0)
+#: The stops after which the return look looks for the object in a view limited in
+#: azimuth: lost at its edge and not seen again (a J_OPT stop or a time bound saw it last
+#: inside the view; RESUME turns away from it then, and a look found it again on most
+#: such runs for nothing: twice the median extra path).
+LOOK_STOPS = ("stopped_passed_out_of_view",)
 #: How near the return look's heading (rad) counts as looking along it.
 LOOK_HEADING_TOLERANCE = math.radians(5.0)
 #: How far the view bounds are widened around a feature that has drifted to their edge (rad).
@@ -840,7 +845,7 @@ class VpcAvoider:
             else None
         )
         limited = _limited(self._view) or _limited(self._abandoned_view)
-        if limited and self._predicted is not None and not self._first_seen_aft:
+        if limited and event in LOOK_STOPS and self._predicted is not None:
             gamma = wrap_scalar(float(self._predicted[1]))
             self._look_side = math.copysign(1.0, gamma) if abs(gamma) > 1e-3 else 0.0
         if self._view is not None:
