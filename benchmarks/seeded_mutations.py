@@ -641,6 +641,13 @@ MUTATIONS = [
         COVERAGE_TESTS + ("test/test_encounter_classes.py",),
     ),
     Mutation(
+        "return_look_after_every_stop_in_a_limited_view",
+        f"{PKG}/core/vpc/avoider.py",
+        "        if limited and event in LOOK_STOPS and self._predicted is not None:",
+        "        if limited and self._predicted is not None:",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
         "return_look_never_started",
         f"{PKG}/core/vpc/avoider.py",
         "            self._start_look(state, events)\n",

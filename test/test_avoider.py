@@ -666,6 +666,9 @@ def test_after_a_stop_in_a_limited_view_resume_flies_on_before_turning_back(
         assert there.mode is Mode.RESUME and abs(there.yaw_rate_cmd) < 0.02
     else:  # back towards yaw 0 and 1.0 m: turn left, descend
         assert all(o.yaw_rate_cmd < -0.1 and o.v_down_ref > 0.1 for o in resume)
+    # Re-armed: the object was last seen inside the view, so no return look (LOOK_STOPS)
+    rearmed = avoider.step(dataclasses.replace(turned, time_s=turned.time_s + 2.1), None)
+    assert "rearmed" in rearmed.events and "return_look" not in rearmed.events
 
 
 def test_a_crosser_on_a_constant_bearing_in_a_forward_view_is_passed_behind():
