@@ -638,7 +638,7 @@ MUTATIONS = [
         f"{PKG}/core/vpc/avoider.py",
         "        self._look_yaw = wrap_scalar(self.hold.yaw + side * a.return_look_angle)",
         "        self._look_yaw = wrap_scalar(self.hold.yaw - side * a.return_look_angle)",
-        COVERAGE_TESTS + ("test/test_encounter_classes.py",),
+        (*COVERAGE_TESTS, "test/test_encounter_classes.py"),
     ),
     Mutation(
         "return_look_after_every_stop_in_a_limited_view",
@@ -652,7 +652,7 @@ MUTATIONS = [
         f"{PKG}/core/vpc/avoider.py",
         "            self._start_look(state, events)\n",
         "",
-        COVERAGE_TESTS + ("test/test_encounter_classes.py",),
+        (*COVERAGE_TESTS, "test/test_encounter_classes.py"),
     ),
     Mutation(
         "return_look_held_for_ever",

@@ -100,7 +100,7 @@ vpc_avoider:
       max_feature_losses: 3
       # detections ignored this long after RESUME [s] (range 0 … 10000)
       rearm_delay_s: 5.0
-      # return look: after an engagement in a view limited in azimuth that left the object out of view or at its edge, CRUISE first turns to the old heading plus this towards the object's side and holds it return_look_s, then flies the old heading; 0 = off [rad] (range 0 … 3.14159)
+      # return look: after an object lost at the edge of a view limited in azimuth and not seen again, CRUISE first turns to the old heading plus this towards the object's side and holds it return_look_s, then flies the old heading; 0 = off [rad] (range 0 … 3.14159)
       return_look_angle: 0.523598776
       # how long the return look holds its heading once there; 0 = off [s] (range 0 … 60)
       return_look_s: 2.0

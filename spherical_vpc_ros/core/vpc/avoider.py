@@ -30,8 +30,9 @@
 * RESUME – after the stop: return to the flight condition held before detection; new
   detections are ignored for ``rearm_delay_s``, then CRUISE, where an object being left
   behind (aft and drifting aft, ``ignore_passed_objects``) does not engage again. After an
-  engagement in a view limited in azimuth, CRUISE first looks towards the object's last
-  side (the *return look*, ``return_look_angle``) before it flies the old heading.
+  object was lost at the edge of a view limited in azimuth for good, CRUISE first looks
+  towards its last side (the *return look*, ``return_look_angle``) before it flies the old
+  heading.
 """
 
 from __future__ import annotations
@@ -189,8 +190,8 @@ class VpcAvoider:
         # (m/s, right positive) flown until _sidestep_until (s).
         self._sidestep_speed = 0.0
         self._sidestep_until = -math.inf
-        # The return look (return_look_angle): the side (±1, 0: none) of the object when the
-        # last engagement in a limited view ended, and, once re-armed, the heading CRUISE
+        # The return look (return_look_angle): the side (±1, 0: none) of an object the last
+        # engagement lost at a limited view's edge, and, once re-armed, the heading CRUISE
         # looks along, when it got there (None: turning) and when the look ends at the latest.
         self._look_side = 0.0
         self._look_yaw: float | None = None
@@ -302,8 +303,8 @@ class VpcAvoider:
         )
 
     def _start_look(self, state: AircraftState, events: list[str]) -> None:
-        """Re-armed after an engagement in a limited view that left the object out of view
-        or at its edge: look towards its side before flying the old heading."""
+        """Re-armed after an engagement that lost the object at a limited view's edge for
+        good: look towards its side before flying the old heading."""
         a = self.settings.avoidance
         side, self._look_side = self._look_side, 0.0
         if side == 0.0 or self.hold is None or 0.0 in (a.return_look_angle, a.return_look_s):

@@ -265,13 +265,12 @@ class AvoidanceSettings:
     max_hold_s: float = 5.0  # HOLD (feature lost) never lasts longer: stop and resume
     max_feature_losses: int = 3  # the next loss in one engagement stops (no chatter)
     rearm_delay_s: float = 5.0  # after RESUME, ignore detections this long
-    # With a view limited in azimuth, an engagement that ends with the object out of view
-    # or at its edge (lost there, or held at a constant bearing inside it) does not say the
-    # object has gone: a slower crosser turned away from is still crossing the old course.
-    # After re-arming, CRUISE first looks: it turns to the old heading plus
-    # return_look_angle towards the object's last side, holds that return_look_s (the view
-    # sweeps where the object would now be; a detection engages as any other), then flies
-    # the old heading. 0 (either): off.
+    # With a view limited in azimuth, an object lost at the view's edge and not seen again
+    # (stopped_passed_out_of_view) need not have gone: a slower crosser turned away from is
+    # still crossing the old course. After re-arming, CRUISE first looks: it turns to the
+    # old heading plus return_look_angle towards the object's last side, holds that
+    # return_look_s (the view sweeps where the object would now be; a detection engages as
+    # any other), then flies the old heading. 0 (either): off.
     return_look_angle: float = math.radians(30.0)
     return_look_s: float = 2.0
     # After an engagement, an object aft of the beam drifting further aft (being left behind)
