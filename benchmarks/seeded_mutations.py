@@ -57,8 +57,8 @@ MUTATIONS = [
     Mutation(
         "resume_after_a_view_given_up_turns_straight_back",
         f"{PKG}/core/vpc/avoider.py",
-        "_limited(self._view) or _limited(self._abandoned_view) or self._first_seen_aft",
-        "_limited(self._view) or self._first_seen_aft",
+        "        limited = _limited(self._view) or _limited(self._abandoned_view)\n",
+        "        limited = _limited(self._view)\n",
         ("test/test_avoider.py",),
     ),
     Mutation(
@@ -71,8 +71,8 @@ MUTATIONS = [
     Mutation(
         "resume_after_an_overtaking_object_turns_straight_back",
         f"{PKG}/core/vpc/avoider.py",
-        "_limited(self._view) or _limited(self._abandoned_view) or self._first_seen_aft",
-        "_limited(self._view) or _limited(self._abandoned_view)",
+        "        still_closing = limited or self._first_seen_aft\n",
+        "        still_closing = limited\n",
         ("test/test_avoider.py",),
     ),
     Mutation(

@@ -292,9 +292,9 @@ class VpcAvoider:
             escape = "side" if self._early_side else "edge"
             events.append(f"{escape}_escape_called_off")
             self._early_side = False
-        heading = self._cruise_heading(state, events)
         if self.hold is None:
             return self._cruise_output(state, events)
+        heading = self._cruise_heading(state, events)
         if self._escape_down is None:
             return self._cruise_output(state, events, replace(self.hold, yaw=heading))
         target = FlightCondition(heading, self._escape_down, self._escape_speed(state))
@@ -835,9 +835,8 @@ class VpcAvoider:
         # again: RESUME then flies on at the present altitude until re-armed, on a heading
         # that puts the object's last bearing abeam or aft (see _away_heading), and CRUISE
         # returns to the old course after that.
-        still_closing = (
-            _limited(self._view) or _limited(self._abandoned_view) or self._first_seen_aft
-        )
+        limited = _limited(self._view) or _limited(self._abandoned_view)
+        still_closing = limited or self._first_seen_aft
         self._resume_target = (
             FlightCondition(
                 self._away_heading(state), self._flown_on_down(state), self.hold.forward_speed
@@ -845,7 +844,6 @@ class VpcAvoider:
             if still_closing and self.hold is not None
             else None
         )
-        limited = _limited(self._view) or _limited(self._abandoned_view)
         if limited and event in LOOK_STOPS and self._predicted is not None:
             gamma = wrap_scalar(float(self._predicted[1]))
             self._look_side = math.copysign(1.0, gamma) if abs(gamma) > 1e-3 else 0.0
