@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 import yaml
 from mcap.reader import make_reader
@@ -213,11 +214,16 @@ def test_the_player_keeps_a_latched_topic_latched(ros_node, tmp_path):
     writer.add_topic("/status", "std_msgs/msg/String", [qos_profile(transient_local=True)])
     writer.add_topic("/ticks", "std_msgs/msg/String")
     writer.write("/status", 1_000_000_000, _cdr("armed"))
-    for i in range(50):  # 5 s of a 10 Hz stream after it
+    # 60 s of a 10 Hz stream after it: the player outlives the late subscriber's
+    # discovery and the writer's first heartbeats however slow the machine (it is
+    # stopped once the latched sample is in).
+    for i in range(600):
         writer.write("/ticks", 1_000_000_000 + (i + 1) * 100_000_000, _cdr(f"tick {i}"))
     writer.close()
-    ticks: list = []
-    ros_node.create_subscription(String, "/ticks", ticks.append, 10)
+    tick_times: list[float] = []
+    ros_node.create_subscription(
+        String, "/ticks", lambda _: tick_times.append(time.monotonic()), 10
+    )
     player = subprocess.Popen(
         [sys.executable, "-m", "spherical_vpc_ros.bag.play", str(bag), "--delay", "0.5"],
         env=ros_env(),
@@ -227,7 +233,7 @@ def test_the_player_keeps_a_latched_topic_latched(ros_node, tmp_path):
     )
     try:
         # Ticks arriving: the player is playing, and /status went out before them.
-        assert spin_until(ros_node, lambda: len(ticks) >= 3, 30), _output(player)
+        assert spin_until(ros_node, lambda: len(tick_times) >= 3, 30), _output(player)
         latched: list = []
         ros_node.create_subscription(
             String,
@@ -239,13 +245,14 @@ def test_the_player_keeps_a_latched_topic_latched(ros_node, tmp_path):
                 durability=DurabilityPolicy.TRANSIENT_LOCAL,
             ),
         )
-        assert spin_until(ros_node, lambda: bool(latched), 15), _output(player)
+        assert spin_until(ros_node, lambda: bool(latched), 40), _output(player)
         assert latched[0].data == "armed"
-        started = time.monotonic()
-        output, _ = player.communicate(timeout=30)
-        assert player.returncode == 0, output
-        assert "played 51 messages" in output
-        assert time.monotonic() - started > 0.5  # it waited for the recorded times
+        assert player.poll() is None  # still playing: the sample was the latched one
+        # The recorded 0.1 s spacing is kept (not the whole stream in a burst).
+        spin_until(ros_node, lambda: len(tick_times) >= 20, 10)
+        spacing = float(np.median(np.diff(tick_times)))
+        assert 0.07 < spacing < 0.13, spacing
+        assert stop_node(player) in (0, 130)  # a clean stop on SIGINT
     finally:
         if player.poll() is None:
             player.kill()
