@@ -122,6 +122,8 @@ vpc_avoider:
       delay_compensation: true
       # command history kept for the prediction; older features are used as they are [s] (range 0 … 10)
       max_compensated_delay_s: 0.5
+      # with delay_compensation: the VPC's initial ω_z is eq. (10) on the commands issued plus the estimate's offset from it low-passed with this time constant (the estimate's noise kept out of every solve); 0: the estimate as it is [s] (range 0 … 60)
+      yaw_rate_observer_s: 0.5
       # camera rig coverage (24a): boxes [σ_min, σ_max, γ_min, γ_max, …] in the level frame, 4 numbers a box; [0, π, −π, π] = the whole sphere (no view constraint) [rad]
       coverage: [0.0, 3.141592654, -3.141592654, 3.141592654]
       # cruise/resume heading loop gain [1/s] (range 0.001 … 100)

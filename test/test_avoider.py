@@ -1169,3 +1169,46 @@ def test_an_object_closing_from_behind_put_on_the_other_side_is_not_switched_bac
     assert "engaged" in [e for _, e in events]
     assert avoider.reference is not None and avoider.reference[4] < 0  # mirrored: left
     assert [e for _, e in events].count("side_switched") == 0
+
+
+@pytest.mark.parametrize(
+    ("overrides", "uses_estimate"),
+    [
+        ({}, False),  # compensation on: the Smith predictor's ω_z
+        ({"yaw_rate_observer_s": 0.0}, True),
+        ({"delay_compensation": False}, True),
+    ],
+    ids=["compensated", "observer-off", "compensation-off"],
+)
+def test_the_vpc_starts_from_the_compensators_yaw_rate_only_when_compensating(
+    overrides, uses_estimate
+):
+    """While avoiding, an estimate of ω_z that jumps ±0.3 rad/s reaches the solver's x0
+    as it is only with the compensation (or its yaw-rate observer) off; otherwise x0's ω_z
+    is the compensator's, which keeps the jumps out (core.vpc.delay, tested there)."""
+    settings = VpcSettings().with_overrides(avoidance={"engage_window_s": 0.2, **overrides})
+    avoider = VpcAvoider(settings)
+    started_from: list[float] = []
+    solve = avoider.solver.solve
+
+    def recording_solve(x0, *args, **kwargs):
+        started_from.append(float(x0[2]))
+        return solve(x0, *args, **kwargs)
+
+    avoider.solver.solve = recording_solve  # type: ignore[method-assign]
+    rng = np.random.default_rng(2)
+    estimates: list[float] = []
+    for k in range(60):
+        t = 0.04 * k
+        state = _state(t, yaw_rate=0.3 * float(rng.choice([-1.0, 1.0])))
+        calls = len(started_from)
+        avoider.step(state, _feature(t))
+        if len(started_from) > calls:
+            estimates.append(state.yaw_rate)
+    assert len(started_from) >= 40 and len(started_from) == len(estimates)
+    if uses_estimate:
+        assert started_from == estimates
+    else:
+        # step to step it moves with the commands, not by the estimate's jumps (0.3 mean)
+        jumps = np.abs(np.diff(started_from))
+        assert float(np.mean(jumps)) < 0.05, jumps

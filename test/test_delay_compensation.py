@@ -108,6 +108,51 @@ def test_features_of_now_the_future_or_before_the_history_are_left_as_they_are()
     assert compensator.too_old == 1
 
 
+def test_the_yaw_rate_state_takes_a_lasting_offset_of_the_estimate_with_its_time_constant():
+    """A steady turn commanded at u whose estimate steps to u + b at 1 s (a yaw disturbance
+    the model does not know): the VPC's ω_z is the model's u plus the offset low-passed,
+    u + b(1 − e^{−(t − 1 + Δt)/τ}) (the step at 1 s already takes its sample in) — written
+    out — and the feature prediction keeps the model."""
+    model, tau, u, b = ModelSettings(), 0.5, 0.4, 0.2
+    compensator = DelayCompensator(model, horizon_s=1.0, yaw_rate_observer_s=tau)
+    hover = model.mass_kg * model.gravity_mps2
+    for k in range(101):
+        t = 0.04 * k
+        state = AircraftState(t, np.zeros(3), yaw_rate=u + (b if t >= 1.0 - 1e-9 else 0.0))
+        if k > 0:
+            taken_in = t - 1.0 + 0.04
+            expected = u + (b * (1.0 - math.exp(-taken_in / tau)) if t >= 1.0 - 1e-9 else 0.0)
+            assert compensator.yaw_rate(state) == pytest.approx(expected, abs=1e-9), t
+        compensator.record(state, hover, u)
+    feature = FeatureMeasurement(3.8, math.radians(90.0), 0.4)
+    now = compensator.predict(feature, 4.0)
+    assert now.gamma == pytest.approx(0.4 - u * 0.2, abs=1e-9)  # the model's ω = u
+
+
+def test_the_yaw_rate_state_keeps_the_estimates_noise_out():
+    """Estimate = u ± 0.3 rad/s at random: with τ = 0.5 s the VPC's ω_z stays within
+    0.3·g/(2 − g) of the noise's spread (g = 1 − e^{−Δt/τ}, a first-order low-pass of
+    white noise); with τ = 0 it is the estimate itself."""
+    model, u = ModelSettings(), 0.3
+    hover = model.mass_kg * model.gravity_mps2
+    spreads = {}
+    for tau in (0.5, 0.0):
+        compensator = DelayCompensator(model, horizon_s=1.0, yaw_rate_observer_s=tau)
+        rng = np.random.default_rng(5)
+        used, estimates = [], []
+        for k in range(400):
+            state = AircraftState(0.04 * k, np.zeros(3), yaw_rate=u + 0.3 * rng.choice([-1, 1]))
+            used.append(compensator.yaw_rate(state))
+            estimates.append(state.yaw_rate)
+            compensator.record(state, hover, u)
+        spreads[tau] = float(np.std(used[100:]))
+        if tau == 0.0:
+            assert used == estimates
+    gain = 1.0 - math.exp(-0.04 / 0.5)
+    assert spreads[0.5] < 1.3 * 0.3 * math.sqrt(gain / (2.0 - gain)), spreads
+    assert spreads[0.0] == pytest.approx(0.3, rel=0.05)
+
+
 def _fig4(delay_s: float, compensate: bool) -> dict[str, np.ndarray]:
     data = yaml.safe_load(FIG4.read_text())
     data["name"] = "fig4_camera"

@@ -312,6 +312,14 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         0.0,
         10.0,
     ),
+    "avoidance.yaw_rate_observer_s": (
+        "s",
+        "with delay_compensation: the VPC's initial ω_z is eq. (10) on the commands issued "
+        "plus the estimate's offset from it low-passed with this time constant (the estimate's "
+        "noise kept out of every solve); 0: the estimate as it is",
+        0.0,
+        60.0,
+    ),
     "avoidance.coverage": (
         "rad",
         "camera rig coverage (24a): boxes [σ_min, σ_max, γ_min, γ_max, …] in the level frame, "

@@ -215,7 +215,9 @@ class VpcAvoider:
         self._view: CoverageBox | None = None  # the coverage box this engagement flies in
         self._hold_target: FlightCondition | None = None  # what HOLD flies (see _lost_target)
         self.last_output: AvoiderOutput | None = None
-        self._delay = DelayCompensator(settings.model, a.max_compensated_delay_s)
+        self._delay = DelayCompensator(
+            settings.model, a.max_compensated_delay_s, a.yaw_rate_observer_s
+        )
 
     # ----------------------------------------------------------------- public API
     def step(self, state: AircraftState, feature: FeatureMeasurement | None) -> AvoiderOutput:
@@ -552,7 +554,12 @@ class VpcAvoider:
         assert self._predicted is not None and self.reference is not None
         if predicted:
             self.counters.predicted_features += 1
-        x0 = np.array([state.yaw, state.v_down, state.yaw_rate, *self._predicted])
+        yaw_rate = (
+            self._delay.yaw_rate(state)  # the Smith predictor's state too (core.vpc.delay)
+            if a.delay_compensation
+            else state.yaw_rate
+        )
+        x0 = np.array([state.yaw, state.v_down, yaw_rate, *self._predicted])
         feature_now = (float(x0[3]), float(x0[4]))
         if self._view is not None and self.settings.avoidance.reference_mode != "fixed":
             self._let_pass(float(x0[3]), float(x0[4]))  # (a given s* is flown as given)

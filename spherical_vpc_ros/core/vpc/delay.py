@@ -43,9 +43,13 @@ class _Sample:
 class DelayCompensator:
     """Records each control step; predicts delayed features to the current step."""
 
-    def __init__(self, model: ModelSettings, horizon_s: float) -> None:
+    def __init__(
+        self, model: ModelSettings, horizon_s: float, yaw_rate_observer_s: float = math.inf
+    ) -> None:
         self.model = model
         self.horizon_s = horizon_s
+        self.yaw_rate_observer_s = yaw_rate_observer_s
+        self._yaw_rate_offset = 0.0  # estimate − model, low-passed (see yaw_rate)
         self._samples: deque[_Sample] = deque()
         self.predicted = 0  # features carried forward
         self.too_old = 0  # features older than the recorded history: not predicted
@@ -54,21 +58,42 @@ class DelayCompensator:
         """The step at ``state.time_s``: the estimate used and the command issued."""
         if self._samples and state.time_s <= self._samples[-1].time_s:
             self._samples.clear()  # time went back (a replay, a reset): start again
-        x = (state.yaw, state.v_down, self._model_yaw_rate(state))
+            self._yaw_rate_offset = 0.0
+        model, self._yaw_rate_offset = self._yaw_rate_parts(state)
+        x = (state.yaw, state.v_down, model)
         self._samples.append(_Sample(state.time_s, x, state.v_forward, (thrust_n, yaw_rate_cmd)))
         while self._samples and self._samples[0].time_s < state.time_s - self.horizon_s:
             self._samples.popleft()
 
-    def _model_yaw_rate(self, state: AircraftState) -> float:
-        """ω_z at ``state.time_s`` as the model (eq. 10) has it under the commands issued —
-        the internal model of a Smith predictor. The estimate's ω_z carries the mocap yaw
-        noise differentiated (σ ≈ 0.04 rad/s at 3 mrad); through ∫ω dt over the delay it
-        would add that noise × ≈ 0.1 s to every predicted γ. The estimate only starts the
-        model (first record, or after a reset); eq. 10 forgets the start within ≈ 3/λ."""
-        if not self._samples:
+    def yaw_rate(self, state: AircraftState) -> float:
+        """ω_z at ``state.time_s`` for the VPC's initial state — the state part of a Smith
+        predictor, a complementary filter: eq. (10) run on the commands issued (what the
+        feature prediction uses) plus the estimate's offset from it, low-passed with time
+        constant τ = ``yaw_rate_observer_s`` (τ = 0: the estimate as it is; τ = ∞: the
+        model alone). The estimate's ω_z carries the mocap yaw noise differentiated
+        (σ ≈ 0.04 rad/s at 3 mrad) and, as the initial state, would move every solve's
+        command; an offset that lasts (another yaw damping, a yaw disturbance) still
+        comes through in full within ≈ 3τ."""
+        if self.yaw_rate_observer_s <= 0.0:
             return state.yaw_rate
+        model, offset = self._yaw_rate_parts(state)
+        return model + offset
+
+    def _yaw_rate_parts(self, state: AircraftState) -> tuple[float, float]:
+        """(eq. 10's ω_z at ``state.time_s``, the low-passed offset of the estimate from it
+        after this step). The model's ω_z carries the last step's under the command issued
+        then; the estimate only starts it (first record, or after a reset): eq. 10 forgets
+        the start within ≈ 3/λ. Through ∫ω dt over the delay, the estimate's noise would
+        add ≈ 0.1 s × that noise to every predicted γ, so the prediction uses the model."""
+        if not self._samples:
+            return state.yaw_rate, 0.0
         last = self._samples[-1]
-        return aircraft_after(last.x, last.command, state.time_s - last.time_s, self.model)[2]
+        span = max(state.time_s - last.time_s, 0.0)
+        model = aircraft_after(last.x, last.command, span, self.model)[2]
+        tau = self.yaw_rate_observer_s
+        gain = 1.0 if tau <= 0.0 else 1.0 - math.exp(-span / tau)
+        offset = self._yaw_rate_offset + gain * (state.yaw_rate - model - self._yaw_rate_offset)
+        return model, offset
 
     def predict(self, feature: FeatureMeasurement, now_s: float) -> FeatureMeasurement:
         """``feature`` carried from its image time to ``now_s`` (stamped ``now_s``).

@@ -288,6 +288,12 @@ class AvoidanceSettings:
     # image stamp to the control time with the model and the commands issued since.
     delay_compensation: bool = True
     max_compensated_delay_s: float = 0.5  # command history kept; older features: as they are
+    # With it on, the VPC's initial ω_z is the compensator's too (the state part of the
+    # Smith predictor): eq. (10) run on the commands issued plus the estimate's offset from
+    # it, low-passed with this time constant, so the estimate's noise (its yaw
+    # differentiated) does not reach every solve while a lasting offset (another yaw
+    # damping, a yaw disturbance) still does. 0: the estimate as it is.
+    yaw_rate_observer_s: float = 0.5
     # Sensor coverage (24a): level-frame boxes [σ_min, σ_max, γ_min, γ_max] (rad, 4 numbers
     # per box, see core.coverage) the camera rig sees; the prediction's σ, γ are bounded to
     # the box that holds the feature and s* is kept inside it. The default box is the whole
@@ -482,6 +488,7 @@ class AvoidanceSettings:
             "engage_window_s",
             "max_feature_lead_s",
             "max_compensated_delay_s",
+            "yaw_rate_observer_s",
         ):
             value = getattr(self, name)
             _require(value >= 0 and math.isfinite(value), f"avoidance.{name}", "≥ 0 s", value)
