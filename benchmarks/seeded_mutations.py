@@ -442,9 +442,29 @@ MUTATIONS = [
     Mutation(
         "delay_yaw_rate_from_the_noisy_estimate",
         f"{PKG}/core/vpc/delay.py",
-        "        return aircraft_after(last.x, last.command, state.time_s - last.time_s, "
-        "self.model)[2]",
-        "        return state.yaw_rate",
+        "        model = aircraft_after(last.x, last.command, span, self.model)[2]\n",
+        "        model = state.yaw_rate\n",
+        ("test/test_delay_compensation.py",),
+    ),
+    Mutation(
+        "vpc_starts_from_the_noisy_yaw_rate_estimate",
+        f"{PKG}/core/vpc/avoider.py",
+        "            self._delay.yaw_rate(state)  # the Smith predictor's state too",
+        "            state.yaw_rate  # the Smith predictor's state too",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "yaw_rate_offset_not_low_passed",
+        f"{PKG}/core/vpc/delay.py",
+        "        gain = 1.0 if tau <= 0.0 else 1.0 - math.exp(-span / tau)\n",
+        "        gain = 1.0\n",
+        ("test/test_delay_compensation.py",),
+    ),
+    Mutation(
+        "yaw_rate_offset_dropped",
+        f"{PKG}/core/vpc/delay.py",
+        "        return model + offset\n",
+        "        return model\n",
         ("test/test_delay_compensation.py",),
     ),
     Mutation(
