@@ -1212,3 +1212,37 @@ def test_the_vpc_starts_from_the_compensators_yaw_rate_only_when_compensating(
         # step to step it moves with the commands, not by the estimate's jumps (0.3 mean)
         jumps = np.abs(np.diff(started_from))
         assert float(np.mean(jumps)) < 0.05, jumps
+
+
+@pytest.mark.parametrize(
+    ("path_deg", "overrides", "held_altitude_m"),
+    [
+        ((100.0, 10.0, 116.0, 10.0), {}, 0.4),  # out over the top: it is above, descend
+        ((80.0, 10.0, 64.0, 10.0), {}, 1.6),  # out under the bottom: it is below, climb
+        ((80.0, 20.0, 80.0, 44.0), {}, 1.0),  # out at the side: fly on at the altitude
+        ((100.0, 10.0, 116.0, 10.0), {"lost_edge_escape_altitude_m": 0.0}, 1.0),  # off
+        ((80.0, 10.0, 64.0, 10.0), {"max_altitude_m": 1.3}, 1.3),  # the band's ceiling
+    ],
+    ids=["top", "bottom", "side", "off", "ceiling"],
+)
+def test_an_object_lost_over_the_top_or_bottom_edge_is_left_vertically(
+    path_deg, overrides, held_altitude_m
+):
+    """Engaged inside a forward view at 1 m, the object drifts out of it along ``path_deg``
+    (σ, γ from → to) and is lost: HOLD flies on, lost_edge_escape_altitude_m (0.6 m)
+    further from it vertically when it went over the top or bottom edge."""
+    sigma0, gamma0, sigma1, gamma1 = path_deg
+    avoider = _forward_view_avoider(**overrides)
+    t, _ = _engage(avoider, sigma0, gamma0)
+    for sigma, gamma in zip(
+        np.linspace(sigma0, sigma1, 12), np.linspace(gamma0, gamma1, 12), strict=True
+    ):
+        avoider.step(_state(t), _feature(t, float(sigma), float(gamma)))
+        t += 0.04
+    lost = [avoider.step(_state(t + 0.04 * k), None) for k in range(1, 20)]
+    assert any("lost_at_view_edge" in o.events for o in lost)
+    assert avoider.mode is Mode.HOLD and avoider._hold_target is not None
+    assert -avoider._hold_target.down == pytest.approx(held_altitude_m)
+    # over the top or bottom: on the present heading (0); at the side: turned away
+    over_an_edge = path_deg[1] == path_deg[3]
+    assert (avoider._hold_target.yaw == pytest.approx(0.0)) is over_an_edge

@@ -216,6 +216,13 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         0.0,
         60.0,
     ),
+    "avoidance.lost_edge_escape_altitude_m": (
+        "m",
+        "an object lost over the top or bottom edge of a limited view: HOLD flies this much "
+        "further from it vertically than the altitude it would fly on at; 0 = off",
+        0.0,
+        10.0,
+    ),
     "avoidance.side_escape_bearing": (
         "rad",
         "side escape: an object first seen at least this far off the nose where the view "

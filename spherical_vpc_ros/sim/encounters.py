@@ -72,6 +72,7 @@ class EncounterModel:
     feature_noise: float = math.radians(0.1)
     delay_s: Range = (0.0, 0.1)
     miss_probability: Range = (0.0, 0.2)
+    confirm_frames: int = 2  # frames in a row that confirm a camera's track (SensorSpec)
     # Named camera rigs a sensor mode may name (besides 'virtual' and 'camera', the
     # scenario's default single camera).
     rigs: dict[str, tuple[CameraSpec, ...]] = field(default_factory=dict)
@@ -113,7 +114,9 @@ class EncounterModel:
         if not classes:
             raise ConfigError("classes: at least one encounter class is needed")
         sensor = data.get("sensor") or {}
-        extra = set(sensor) - {"mode", "feature_noise_deg", "delay_s", "miss_probability", "rigs"}
+        extra = set(sensor) - {
+            "mode", "feature_noise_deg", "delay_s", "miss_probability", "confirm_frames", "rigs",
+        }  # fmt: skip
         if extra:
             raise ConfigError(f"sensor: unknown keys {sorted(extra)}")
         rigs = _rigs(sensor.get("rigs") or {})
@@ -138,8 +141,11 @@ class EncounterModel:
             miss_probability=_range(
                 sensor.get("miss_probability", [0.0, 0.2]), "sensor.miss_probability"
             ),
+            confirm_frames=int(sensor.get("confirm_frames", 2)),
             rigs=rigs,
         )
+        if model.confirm_frames < 1:
+            raise ConfigError(f"sensor.confirm_frames = {model.confirm_frames}: allowed ≥ 1")
         if not (model.miss_fraction[0] >= 0 and model.miss_fraction[1] < 1):
             raise ConfigError("miss_fraction must lie in [0, 1): every encounter is a collision")
         if not (model.aircraft_speed_mps > 0 and model.time_to_collision_s[0] > 0):
@@ -506,6 +512,7 @@ def draw_encounter(
             feature_noise=model.feature_noise,
             delay_s=round(delay / 0.04) * 0.04,  # whole camera periods (25 Hz)
             miss_probability=p_miss,
+            confirm_frames=model.confirm_frames,
         ),
     )
     cpa, cpa_time = cpa_no_avoid(scenario)
@@ -539,6 +546,8 @@ def draw_encounter(
         "outside_coverage": bool(math.isinf(seen)),
     }
     first_image = sensing_from + seen + scenario.sensor.delay_s
+    if scenario.sensor.mode == "camera":  # from the frame that confirms the track
+        first_image += (scenario.sensor.confirm_frames - 1) / scenario.sensor.rate_hz
     params["unavoidable"] = is_unavoidable(
         scenario, straight_detection_state(scenario, first_image)
     )

@@ -85,10 +85,22 @@ class SensorSpec:
     # Bound the avoider's σ, γ and s* to what the rig sees (vpc.avoidance.coverage), unless
     # the scenario gives that coverage itself.
     coverage_from_rig: bool = True
+    # A camera's detector reports a target only once its track is confirmed: this many
+    # frames in a row with a detection (the real detector needs ≥ 2, docs/detection.md);
+    # a confirmed track then lasts through up to ``track_coast_frames`` frames without
+    # one (its coasting). 1: every frame's detection is reported. The virtual point (no
+    # detector) is never gated.
+    confirm_frames: int = 2
+    track_coast_frames: int = 5
 
     def __post_init__(self) -> None:
         if self.mode not in ("virtual", "camera"):
             raise ConfigError(f"sensor.mode = {self.mode!r}: allowed 'virtual' or 'camera'")
+        if self.confirm_frames < 1 or self.track_coast_frames < 0:
+            raise ConfigError(
+                f"sensor.confirm_frames = {self.confirm_frames!r} (allowed ≥ 1), "
+                f"sensor.track_coast_frames = {self.track_coast_frames!r} (allowed ≥ 0)"
+            )
         names = [c.name for c in self.rig]
         if len(set(names)) != len(names):
             raise ConfigError(f"sensor.cameras: names must differ, got {names}")

@@ -4,7 +4,9 @@ The feature sensor is either the paper's *virtual point* (the true line of sight
 sphere, de-rotated, plus angular noise) or a *camera*: the true line of sight projected
 through a real perspective camera mounted on the body (intrinsics, mount, field of view),
 with pixel noise, then mapped back to the sphere and de-rotated by the *estimated* attitude,
-as the real pipeline does. Both model processing delay and missed detections.
+as the real pipeline does. Both model processing delay and missed detections; the camera
+also its detector's track confirmation (a target is reported from the frame that confirms
+its track on), so a one-frame glimpse is never a detection.
 """
 
 from __future__ import annotations
@@ -125,6 +127,9 @@ class FeatureSensor:
         ]
         self.misses = 0
         self.out_of_view = 0
+        self.track = TrackConfirmation(
+            spec.confirm_frames if self.rig else 1, spec.track_coast_frames
+        )
 
     def capture(
         self,
@@ -134,7 +139,19 @@ class FeatureSensor:
         roll_est: float,
         pitch_est: float,
     ) -> FeatureMeasurement | None:
-        """Image the object at ``time_s`` (None if missed or not visible)."""
+        """Image the object at ``time_s``: None if missed, not visible or its track not
+        yet confirmed."""
+        return self.track.update(self._detect(time_s, truth, object_ned, roll_est, pitch_est))
+
+    def _detect(
+        self,
+        time_s: float,
+        truth: PlantState,
+        object_ned: FloatArray,
+        roll_est: float,
+        pitch_est: float,
+    ) -> FeatureMeasurement | None:
+        """This frame's detection of the object (None if missed or not visible)."""
         if time_s < self.spec.detect_after_s:
             return None
         if self.rng.random() < self.spec.miss_probability:
@@ -172,6 +189,40 @@ class FeatureSensor:
             if projection.valid[0]:
                 return spec, camera, projection.pixels
         return None
+
+
+class TrackConfirmation:
+    """The detector's track logic, as the simulator's camera sees it: detections are
+    reported from the ``confirm_frames``-th frame in a row with one on (a frame without one
+    before that starts the count again — the evidence of a lone frame decays, and a single
+    frame can never confirm a track, docs/detection.md), and then until more than
+    ``coast_frames`` frames in a row have none (the track coasts, then drops and must be
+    confirmed again). ``confirm_frames`` = 1: every detection is reported."""
+
+    def __init__(self, confirm_frames: int, coast_frames: int) -> None:
+        self.confirm_frames = confirm_frames
+        self.coast_frames = coast_frames
+        self.confirmed = False
+        self._in_a_row = 0  # frames with a detection in a row (before the confirmation)
+        self._without = 0  # frames without one since the last
+        self.held_back = 0  # detections not reported: their track not yet confirmed
+
+    def update(self, detection: FeatureMeasurement | None) -> FeatureMeasurement | None:
+        """This frame's detection (or None) → what the detector reports."""
+        if detection is None:
+            self._without += 1
+            self._in_a_row = 0
+            if self.confirmed and self._without > self.coast_frames:
+                self.confirmed = False
+            return None
+        self._without = 0
+        if not self.confirmed:
+            self._in_a_row += 1
+            if self._in_a_row < self.confirm_frames:
+                self.held_back += 1
+                return None
+            self.confirmed = True
+        return detection
 
 
 class DelayLine:

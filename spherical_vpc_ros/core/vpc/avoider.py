@@ -674,14 +674,23 @@ class VpcAvoider:
     def _lost_target(self, state: AircraftState, events: list[str]) -> FlightCondition:
         """What HOLD flies. A feature lost inside the view (missed detections): stop, hold
         the heading at detection and the altitude held before (the paper's hover). One lost
-        at the edge of a limited view has left it — an object passing beside or behind:
-        keep flying the present heading and altitude, away from where it was last seen."""
+        at the side edge of a limited view has left it — an object passing beside or behind:
+        keep flying at the present altitude, on a heading away from where it was last seen;
+        one lost over its top or bottom edge: the present heading, further from it
+        vertically (``lost_edge_escape_altitude_m``)."""
         # (A view given up still tells where the object left it.)
         view, last = self._view or self._abandoned_view, self._predicted
         if view is not None and last is not None and view.depth(*last) < VIEW_EDGE:
             events.append("lost_at_view_edge")
             speed = self.settings.model.forward_speed_mps
-            return FlightCondition(self._away_heading(state), self._flown_on_down(state), speed)
+            down, heading = self._flown_on_down(state), self._away_heading(state)
+            if view.azimuth_edge_side(*last) == 0:  # over the top or bottom edge
+                # Above or below: away from it vertically, on the present heading — a turn
+                # away from its bearing, which near the zenith or nadir says little of where
+                # it goes, flew with one crossing overhead (docs/simulation.md).
+                down = self._further_away_vertically(down, above=last[0] > math.pi / 2)
+                heading = state.yaw
+            return FlightCondition(heading, down, speed)
         return FlightCondition(
             self.reference[0] if self.reference is not None else state.yaw,
             self.hold.down if self.hold else 0.0,
@@ -700,6 +709,14 @@ class VpcAvoider:
         side = gamma if abs(gamma) > 1e-3 or self.reference is None else self.reference[4]
         turn = max(0.0, abs(self.settings.avoidance.gamma_ref) - abs(gamma))
         return wrap_scalar(state.yaw - math.copysign(turn, side))
+
+    def _further_away_vertically(self, down: float, *, above: bool) -> float:
+        """``down`` (NED) moved ``lost_edge_escape_altitude_m`` away from an object lost
+        ``above`` (σ > π/2) or below the view, inside the altitude band."""
+        floor, ceiling = self._altitude_band()
+        step = self.settings.avoidance.lost_edge_escape_altitude_m
+        altitude = -down - step if above else -down + step
+        return -min(max(altitude, floor), ceiling)
 
     def _stiff_altitude_hold(self, state: AircraftState, down: float) -> AvoiderOutput:
         """The altitude hold towards ``down`` (NED) with the stiff vertical-speed loop

@@ -235,6 +235,11 @@ class AvoidanceSettings:
     # roll both turn the closing speed into separation. 0: off.
     edge_sidestep_speed_ratio: float = 1.5
     edge_sidestep_s: float = 1.0
+    # An object lost over the top or bottom edge of a limited view is above or below, out of
+    # sight, and may still be closing (one descending onto the aircraft from above): HOLD
+    # then flies this much further from it vertically than the altitude it would fly on at
+    # (inside the altitude band). 0: off.
+    lost_edge_escape_altitude_m: float = 0.6
     # An object first seen at least side_escape_bearing off the nose (|γ₀|) where the view
     # is not limited in azimuth (the virtual point, a rig seeing every azimuth) is escaped
     # vertically from its engagement on, as an edge entry is (edge_escape_altitude_m, away
@@ -396,6 +401,12 @@ class AvoidanceSettings:
             "avoidance.edge_escape_altitude_m",
             "≥ 0 m (0: off)",
             self.edge_escape_altitude_m,
+        )
+        _require(
+            0 <= self.lost_edge_escape_altitude_m < math.inf,
+            "avoidance.lost_edge_escape_altitude_m",
+            "≥ 0 m",
+            self.lost_edge_escape_altitude_m,
         )
         from spherical_vpc_ros.core.coverage import boxes_from_flat  # (imports the camera)
 
