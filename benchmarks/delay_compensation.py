@@ -11,8 +11,11 @@ minimum range.
 
 Each delay's row pair ends with the off/on ratios of both figures. At 0.15 s and less the
 run is noise-limited, not delay-limited: the chatter comes from the mocap and pixel noise
-(noise-free, the TV is ≈ 2.4 off and 1.0 on at 0.15 s); the uncompensated loop starts to
-oscillate between 0.2 and 0.3 s.
+(noise-free, the TV is ≈ 2.4 off and 1.0 on at 0.15 s), and compensation halves it at every
+delay mostly by starting the VPC from the compensator's ω_z, not the noisy estimate
+(``avoidance.yaw_rate_observer_s``); the RMS error there is mostly the σ offset the cost
+(22) leaves in both runs (docs/math.md). The uncompensated loop starts to oscillate between
+0.2 and 0.3 s.
 
 Last line (at 0.15 s, the issue's figure): ``tv_ratio=<off/on> error_ratio=<off/on>``
 (targets ≥ 1.4 both), and ``sphere_kept=<true|false>`` for both runs.

@@ -470,7 +470,7 @@ MUTATIONS = [
     Mutation(
         "a_one_frame_glimpse_is_a_detection",
         f"{PKG}/sim/sensors.py",
-        "            if self._in_a_row < self.confirm_frames:\n",
+        "            if self.score < self.threshold:\n",
         "            if False:\n",
         ("test/test_sim_sensors.py",),
     ),
@@ -482,10 +482,17 @@ MUTATIONS = [
         ("test/test_sim_sensors.py",),
     ),
     Mutation(
+        "frames_without_the_target_do_not_wear_its_score_down",
+        f"{PKG}/sim/sensors.py",
+        "        self.miss_evidence = -beta\n",
+        "        self.miss_evidence = 0.0\n",
+        ("test/test_sim_sensors.py",),
+    ),
+    Mutation(
         "the_virtual_point_gated_too",
         f"{PKG}/sim/sensors.py",
-        "spec.confirm_frames if self.rig else 1",
-        "spec.confirm_frames",
+        "spec.target_snr if self.rig else None",
+        "spec.target_snr",
         ("test/test_sim_sensors.py",),
     ),
     Mutation(
@@ -500,6 +507,20 @@ MUTATIONS = [
         f"{PKG}/core/vpc/avoider.py",
         "                heading = state.yaw\n",
         "                heading = heading\n",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "no_look_for_an_object_lost_before_its_window",
+        f"{PKG}/core/vpc/avoider.py",
+        "        self._look_for_a_lost_window(state, events)\n",
+        "        None\n",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
+        "lost_window_look_away_from_its_side",
+        f"{PKG}/core/vpc/avoider.py",
+        "            self._look_side = float(side)\n",
+        "            self._look_side = -float(side)\n",
         ("test/test_avoider.py",),
     ),
     Mutation(

@@ -25,9 +25,10 @@ sensor:
   feature_noise_deg: 0.1
   delay_s: [0.0, 0.1]
   miss_probability: [0.0, 0.2]
-  # A camera's detector reports the object from the frame that confirms its track: this
-  # many frames in a row with a detection (≥ 2 for the real detector, docs/detection.md).
-  confirm_frames: 2
+  # A camera's detector reports the object from the frame that confirms its track (its HMM
+  # score at the target reaching the threshold): the target's single-frame SNR (6, the
+  # evidence cap: two frames in a row confirm it; null: every detection reported).
+  target_snr: 6.0
 classes:
   # bearing_deg: direction of the object's velocity relative to the aircraft's heading
   # (0 = same way, 90 = towards the aircraft's right); mirror: also draw the negative.

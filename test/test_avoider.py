@@ -1246,3 +1246,42 @@ def test_an_object_lost_over_the_top_or_bottom_edge_is_left_vertically(
     # over the top or bottom: on the present heading (0); at the side: turned away
     over_an_edge = path_deg[1] == path_deg[3]
     assert (avoider._hold_target.yaw == pytest.approx(0.0)) is over_an_edge
+
+
+@pytest.mark.parametrize(
+    ("sigma_deg", "gamma_deg", "look_side"),
+    [
+        (80.0, 40.0, 1.0),  # gone past the right edge: look right
+        (85.0, -38.0, -1.0),  # past the left edge: look left
+        (113.0, 10.0, 0.0),  # over the top edge: a turn shows nothing more
+        (90.0, 10.0, 0.0),  # lost inside the view (missed detections): no look
+    ],
+)
+def test_an_object_lost_at_a_side_edge_before_its_window_completed_is_looked_for(
+    sigma_deg, gamma_deg, look_side
+):
+    """Two detections at the start (no edge escape: it was there already), then none:
+    lost_feature_timeout_s after the last, CRUISE turns 30° towards the side edge it was
+    at, holds that 2 s and turns back (edge_look); inside the view, or over its top, no."""
+    avoider = _forward_view_avoider()
+    a = avoider.settings.avoidance
+    for t in (0.0, 0.04):
+        avoider.step(_state(t), _feature(t, sigma_deg, gamma_deg))
+    outs, t = [], 0.08
+    while t < 0.04 + a.lost_feature_timeout_s + 0.2:
+        outs.append(avoider.step(_state(t), None))
+        t += 0.04
+    looked = [o for o in outs if "edge_look" in o.events]
+    assert avoider.mode is Mode.CRUISE and avoider.counters.edge_escapes == 0
+    assert len(looked) == (1 if look_side else 0)
+    if look_side:
+        assert looked[0].time_s > 0.04 + a.lost_feature_timeout_s
+        assert looked[0].yaw_rate_cmd == pytest.approx(
+            a.heading_gain * look_side * a.return_look_angle
+        )
+        out = avoider.step(
+            _state(looked[0].time_s + 0.5, yaw=look_side * a.return_look_angle), None
+        )
+        assert abs(out.yaw_rate_cmd) < 1e-9  # held there
+    else:
+        assert all(abs(o.yaw_rate_cmd) < 1e-9 for o in outs)

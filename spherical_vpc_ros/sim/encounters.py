@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from spherical_vpc_ros.core.detection.detector import DetectorSettings
 from spherical_vpc_ros.core.errors import ConfigError
 from spherical_vpc_ros.sim.plant import PlantParameters
 from spherical_vpc_ros.sim.scenario import (
@@ -72,7 +73,7 @@ class EncounterModel:
     feature_noise: float = math.radians(0.1)
     delay_s: Range = (0.0, 0.1)
     miss_probability: Range = (0.0, 0.2)
-    confirm_frames: int = 2  # frames in a row that confirm a camera's track (SensorSpec)
+    target_snr: float | None = 6.0  # a camera's target, for its track confirmation (SensorSpec)
     # Named camera rigs a sensor mode may name (besides 'virtual' and 'camera', the
     # scenario's default single camera).
     rigs: dict[str, tuple[CameraSpec, ...]] = field(default_factory=dict)
@@ -115,7 +116,7 @@ class EncounterModel:
             raise ConfigError("classes: at least one encounter class is needed")
         sensor = data.get("sensor") or {}
         extra = set(sensor) - {
-            "mode", "feature_noise_deg", "delay_s", "miss_probability", "confirm_frames", "rigs",
+            "mode", "feature_noise_deg", "delay_s", "miss_probability", "target_snr", "rigs",
         }  # fmt: skip
         if extra:
             raise ConfigError(f"sensor: unknown keys {sorted(extra)}")
@@ -141,16 +142,24 @@ class EncounterModel:
             miss_probability=_range(
                 sensor.get("miss_probability", [0.0, 0.2]), "sensor.miss_probability"
             ),
-            confirm_frames=int(sensor.get("confirm_frames", 2)),
+            target_snr=_optional_float(sensor.get("target_snr", 6.0), "sensor.target_snr"),
             rigs=rigs,
         )
-        if model.confirm_frames < 1:
-            raise ConfigError(f"sensor.confirm_frames = {model.confirm_frames}: allowed ≥ 1")
+        SensorSpec(mode="camera", target_snr=model.target_snr)  # (validates it)
         if not (model.miss_fraction[0] >= 0 and model.miss_fraction[1] < 1):
             raise ConfigError("miss_fraction must lie in [0, 1): every encounter is a collision")
         if not (model.aircraft_speed_mps > 0 and model.time_to_collision_s[0] > 0):
             raise ConfigError("aircraft_speed_mps and time_to_collision_s must be > 0")
         return model
+
+
+def _optional_float(value: Any, key: str) -> float | None:
+    if value is None:
+        return None
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{key} = {value!r}: a number or null") from None
 
 
 def _rigs(data: Any) -> dict[str, tuple[CameraSpec, ...]]:
@@ -512,7 +521,7 @@ def draw_encounter(
             feature_noise=model.feature_noise,
             delay_s=round(delay / 0.04) * 0.04,  # whole camera periods (25 Hz)
             miss_probability=p_miss,
-            confirm_frames=model.confirm_frames,
+            target_snr=model.target_snr,
         ),
     )
     cpa, cpa_time = cpa_no_avoid(scenario)
@@ -546,8 +555,9 @@ def draw_encounter(
         "outside_coverage": bool(math.isinf(seen)),
     }
     first_image = sensing_from + seen + scenario.sensor.delay_s
-    if scenario.sensor.mode == "camera":  # from the frame that confirms the track
-        first_image += (scenario.sensor.confirm_frames - 1) / scenario.sensor.rate_hz
+    snr = scenario.sensor.target_snr
+    if scenario.sensor.mode == "camera" and snr is not None:  # the frame that confirms it
+        first_image += (DetectorSettings().frames_to_confirm(snr) - 1) / scenario.sensor.rate_hz
     params["unavoidable"] = is_unavoidable(
         scenario, straight_detection_state(scenario, first_image)
     )

@@ -85,21 +85,30 @@ class SensorSpec:
     # Bound the avoider's σ, γ and s* to what the rig sees (vpc.avoidance.coverage), unless
     # the scenario gives that coverage itself.
     coverage_from_rig: bool = True
-    # A camera's detector reports a target only once its track is confirmed: this many
-    # frames in a row with a detection (the real detector needs ≥ 2, docs/detection.md);
-    # a confirmed track then lasts through up to ``track_coast_frames`` frames without
-    # one (its coasting). 1: every frame's detection is reported. The virtual point (no
-    # detector) is never gated.
-    confirm_frames: int = 2
+    # A camera's detector reports a target only once its track is confirmed — its HMM score
+    # at the target, built by frames in which the target (of this single-frame SNR) is
+    # detected and worn down by those it is not, reaching the threshold (sim.sensors.
+    # TrackConfirmation; 6, the evidence cap: two frames in a row) — and then while the
+    # track coasts through up to ``track_coast_frames`` frames without a detection. None:
+    # every frame's detection is reported. The virtual point (no detector) is never gated.
+    target_snr: float | None = 6.0
     track_coast_frames: int = 5
 
     def __post_init__(self) -> None:
         if self.mode not in ("virtual", "camera"):
             raise ConfigError(f"sensor.mode = {self.mode!r}: allowed 'virtual' or 'camera'")
-        if self.confirm_frames < 1 or self.track_coast_frames < 0:
+        if self.track_coast_frames < 0:
             raise ConfigError(
-                f"sensor.confirm_frames = {self.confirm_frames!r} (allowed ≥ 1), "
-                f"sensor.track_coast_frames = {self.track_coast_frames!r} (allowed ≥ 0)"
+                f"sensor.track_coast_frames = {self.track_coast_frames!r}: allowed ≥ 0"
+            )
+        from spherical_vpc_ros.core.detection.detector import DetectorSettings
+
+        if self.target_snr is not None and not math.isfinite(
+            DetectorSettings().frames_to_confirm(self.target_snr)
+        ):
+            raise ConfigError(
+                f"sensor.target_snr = {self.target_snr!r}: the detector never confirms a "
+                "target that faint (docs/detection.md); null reports every detection"
             )
         names = [c.name for c in self.rig]
         if len(set(names)) != len(names):

@@ -128,7 +128,7 @@ class FeatureSensor:
         self.misses = 0
         self.out_of_view = 0
         self.track = TrackConfirmation(
-            spec.confirm_frames if self.rig else 1, spec.track_coast_frames
+            spec.target_snr if self.rig else None, spec.track_coast_frames
         )
 
     def capture(
@@ -192,33 +192,46 @@ class FeatureSensor:
 
 
 class TrackConfirmation:
-    """The detector's track logic, as the simulator's camera sees it: detections are
-    reported from the ``confirm_frames``-th frame in a row with one on (a frame without one
-    before that starts the count again — the evidence of a lone frame decays, and a single
-    frame can never confirm a track, docs/detection.md), and then until more than
-    ``coast_frames`` frames in a row have none (the track coasts, then drops and must be
-    confirmed again). ``confirm_frames`` = 1: every detection is reported."""
+    """The detector's confirmation as the simulator's camera sees it (docs/detection.md):
+    the HMM score at the target, T ← max(0, e + α·T), with e = min(SNR, clip) − β in a frame
+    where the target is detected and −β in one where it is not (missed, or out of view:
+    noise, SNR ≈ 0) — α, β, the clip and the threshold the detector's own. Detections are
+    reported from the frame whose T reaches the threshold on, until more than
+    ``coast_frames`` frames in a row have none (the track coasts, then drops: T starts
+    again from 0). A single frame never confirms (the threshold exceeds clip − β); at the
+    defaults a target of SNR 6 is confirmed by two frames in a row or by two around one
+    frame without it. ``target_snr`` None: every detection is reported."""
 
-    def __init__(self, confirm_frames: int, coast_frames: int) -> None:
-        self.confirm_frames = confirm_frames
+    def __init__(self, target_snr: float | None, coast_frames: int) -> None:
+        from spherical_vpc_ros.core.detection.detector import DetectorSettings
+
+        detector = DetectorSettings()
+        self.enabled = target_snr is not None
+        beta = detector.evidence_bias
+        self.hit_evidence = min(target_snr or 0.0, detector.snr_clip) - beta
+        self.miss_evidence = -beta
+        self.forgetting = detector.forgetting
+        self.threshold = detector.detection_threshold
         self.coast_frames = coast_frames
-        self.confirmed = False
-        self._in_a_row = 0  # frames with a detection in a row (before the confirmation)
-        self._without = 0  # frames without one since the last
+        self.confirmed = not self.enabled
+        self.score = 0.0
+        self._without = 0  # frames without a detection since the last
         self.held_back = 0  # detections not reported: their track not yet confirmed
 
     def update(self, detection: FeatureMeasurement | None) -> FeatureMeasurement | None:
         """This frame's detection (or None) → what the detector reports."""
+        if not self.enabled:
+            return detection
+        evidence = self.miss_evidence if detection is None else self.hit_evidence
+        self.score = max(0.0, evidence + self.forgetting * self.score)
         if detection is None:
             self._without += 1
-            self._in_a_row = 0
             if self.confirmed and self._without > self.coast_frames:
-                self.confirmed = False
+                self.confirmed, self.score = False, 0.0
             return None
         self._without = 0
         if not self.confirmed:
-            self._in_a_row += 1
-            if self._in_a_row < self.confirm_frames:
+            if self.score < self.threshold:
                 self.held_back += 1
                 return None
             self.confirmed = True

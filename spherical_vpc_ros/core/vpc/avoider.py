@@ -291,11 +291,13 @@ class VpcAvoider:
         ):
             self._escape_down = None
             self._end_sidestep()
+            self._window.clear()  # (stale: no look either, _look_for_a_lost_window)
             escape = "side" if self._early_side else "edge"
             events.append(f"{escape}_escape_called_off")
             self._early_side = False
         if self.hold is None:
             return self._cruise_output(state, events)
+        self._look_for_a_lost_window(state, events)
         heading = self._cruise_heading(state, events)
         if self._escape_down is None:
             return self._cruise_output(state, events, replace(self.hold, yaw=heading))
@@ -304,9 +306,12 @@ class VpcAvoider:
             state, events, target, vertical_speed_gain=a.escape_vertical_speed_gain
         )
 
-    def _start_look(self, state: AircraftState, events: list[str]) -> None:
+    def _start_look(
+        self, state: AircraftState, events: list[str], event: str = "return_look"
+    ) -> None:
         """Re-armed after an engagement that lost the object at a limited view's edge for
-        good: look towards its side before flying the old heading."""
+        good (or an object lost at a side edge before its engagement window completed, see
+        _look_for_a_lost_window): look towards its side before flying the old heading."""
         a = self.settings.avoidance
         side, self._look_side = self._look_side, 0.0
         if side == 0.0 or self.hold is None or 0.0 in (a.return_look_angle, a.return_look_s):
@@ -315,7 +320,27 @@ class VpcAvoider:
         self._look_reached_at = None
         self._look_deadline = state.time_s + self._look_turn_time() + a.return_look_s
         self.counters.return_looks += 1
-        events.append("return_look")
+        events.append(event)
+
+    def _look_for_a_lost_window(self, state: AircraftState, events: list[str]) -> None:
+        """Detections that never completed an engagement window, the last at a side edge of
+        a limited view and none for ``lost_feature_timeout_s``: the object is just outside
+        the view, where its bearing may hold all the way in (a collision course) — look
+        towards that side (the return look's turn, event ``edge_look``), so that it is seen
+        again and engaged. Not during a vertical escape, nor after one is called off
+        (the object, last seen ``max_hold_s`` before, has passed as far as anything tells)."""
+        a = self.settings.avoidance
+        if not self._window or self._look_yaw is not None or self._escape_down is not None:
+            return
+        seen_at, _, sigma, gamma = self._window[-1]
+        if state.time_s - seen_at <= a.lost_feature_timeout_s:
+            return
+        view = box_for(self._coverage, sigma, gamma)
+        side = view.azimuth_edge_side(sigma, gamma) if _limited(view) else 0
+        self._window.clear()
+        if side != 0 and view is not None and view.depth(sigma, gamma) < VIEW_EDGE:
+            self._look_side = float(side)
+            self._start_look(state, events, "edge_look")
 
     def _look_turn_time(self) -> float:
         """Time (s) the heading hold takes at most to come within the look's tolerance: a
