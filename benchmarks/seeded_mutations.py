@@ -519,8 +519,8 @@ MUTATIONS = [
     Mutation(
         "lost_window_look_away_from_its_side",
         f"{PKG}/core/vpc/avoider.py",
-        "            self._look_side = float(side)\n",
-        "            self._look_side = -float(side)\n",
+        '            self._start_look(state, events, float(side), "edge_look")\n',
+        '            self._start_look(state, events, -float(side), "edge_look")\n',
         ("test/test_avoider.py",),
     ),
     Mutation(
@@ -726,7 +726,7 @@ MUTATIONS = [
     Mutation(
         "return_look_never_started",
         f"{PKG}/core/vpc/avoider.py",
-        "            self._start_look(state, events)\n",
+        "            self._start_look(state, events, side)\n",
         "",
         (*COVERAGE_TESTS, "test/test_encounter_classes.py"),
     ),

@@ -19,7 +19,6 @@ from typing import Any
 import numpy as np
 import yaml
 
-from spherical_vpc_ros.core.detection.detector import DetectorSettings
 from spherical_vpc_ros.core.errors import ConfigError
 from spherical_vpc_ros.sim.plant import PlantParameters
 from spherical_vpc_ros.sim.scenario import (
@@ -28,7 +27,9 @@ from spherical_vpc_ros.sim.scenario import (
     ObjectSpec,
     Scenario,
     SensorSpec,
+    check_target_snr,
     cruising_at,
+    frames_to_confirm,
     scenario_from_dict,
 )
 from spherical_vpc_ros.sim.sensors import camera_from_spec
@@ -145,7 +146,7 @@ class EncounterModel:
             target_snr=_optional_float(sensor.get("target_snr", 6.0), "sensor.target_snr"),
             rigs=rigs,
         )
-        SensorSpec(mode="camera", target_snr=model.target_snr)  # (validates it)
+        check_target_snr(model.target_snr)
         if not (model.miss_fraction[0] >= 0 and model.miss_fraction[1] < 1):
             raise ConfigError("miss_fraction must lie in [0, 1): every encounter is a collision")
         if not (model.aircraft_speed_mps > 0 and model.time_to_collision_s[0] > 0):
@@ -557,7 +558,7 @@ def draw_encounter(
     first_image = sensing_from + seen + scenario.sensor.delay_s
     snr = scenario.sensor.target_snr
     if scenario.sensor.mode == "camera" and snr is not None:  # the frame that confirms it
-        first_image += (DetectorSettings().frames_to_confirm(snr) - 1) / scenario.sensor.rate_hz
+        first_image += (frames_to_confirm(snr) - 1) / scenario.sensor.rate_hz
     params["unavoidable"] = is_unavoidable(
         scenario, straight_detection_state(scenario, first_image)
     )

@@ -68,6 +68,23 @@ class CameraSpec:
             )
 
 
+def frames_to_confirm(target_snr: float) -> float:
+    """Frames the detector needs to confirm a steady target of single-frame SNR
+    ``target_snr`` (inf: never; ``DetectorSettings.frames_to_confirm``)."""
+    from spherical_vpc_ros.core.detection.detector import DetectorSettings  # (numba: lazily)
+
+    return DetectorSettings().frames_to_confirm(target_snr)
+
+
+def check_target_snr(target_snr: float | None) -> None:
+    """A clear error for a camera target the detector would never confirm (None: ungated)."""
+    if target_snr is not None and not math.isfinite(frames_to_confirm(target_snr)):
+        raise ConfigError(
+            f"sensor.target_snr = {target_snr!r}: the detector never confirms a "
+            "target that faint (docs/detection.md); null reports every detection"
+        )
+
+
 @dataclass(frozen=True)
 class SensorSpec:
     """Feature sensor: the paper's virtual point (full sphere) or a real camera section."""
@@ -101,15 +118,7 @@ class SensorSpec:
             raise ConfigError(
                 f"sensor.track_coast_frames = {self.track_coast_frames!r}: allowed ≥ 0"
             )
-        from spherical_vpc_ros.core.detection.detector import DetectorSettings
-
-        if self.target_snr is not None and not math.isfinite(
-            DetectorSettings().frames_to_confirm(self.target_snr)
-        ):
-            raise ConfigError(
-                f"sensor.target_snr = {self.target_snr!r}: the detector never confirms a "
-                "target that faint (docs/detection.md); null reports every detection"
-            )
+        check_target_snr(self.target_snr)
         names = [c.name for c in self.rig]
         if len(set(names)) != len(names):
             raise ConfigError(f"sensor.cameras: names must differ, got {names}")

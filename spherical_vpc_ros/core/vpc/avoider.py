@@ -247,7 +247,8 @@ class VpcAvoider:
             self._passed_reported = False
             self._escape_down = None  # back to the old course
             events.append("rearmed")
-            self._start_look(state, events)
+            side, self._look_side = self._look_side, 0.0
+            self._start_look(state, events, side)
         if (
             self.mode is Mode.CRUISE
             and fresh
@@ -307,13 +308,13 @@ class VpcAvoider:
         )
 
     def _start_look(
-        self, state: AircraftState, events: list[str], event: str = "return_look"
+        self, state: AircraftState, events: list[str], side: float, event: str = "return_look"
     ) -> None:
         """Re-armed after an engagement that lost the object at a limited view's edge for
         good (or an object lost at a side edge before its engagement window completed, see
-        _look_for_a_lost_window): look towards its side before flying the old heading."""
+        _look_for_a_lost_window): look towards its ``side`` (±1; 0: no look) before flying
+        the old heading."""
         a = self.settings.avoidance
-        side, self._look_side = self._look_side, 0.0
         if side == 0.0 or self.hold is None or 0.0 in (a.return_look_angle, a.return_look_s):
             return
         self._look_yaw = wrap_scalar(self.hold.yaw + side * a.return_look_angle)
@@ -329,18 +330,23 @@ class VpcAvoider:
         towards that side (the return look's turn, event ``edge_look``), so that it is seen
         again and engaged. Not during a vertical escape, nor after one is called off
         (the object, last seen ``max_hold_s`` before, has passed as far as anything tells)."""
-        a = self.settings.avoidance
-        if not self._window or self._look_yaw is not None or self._escape_down is not None:
+        if self._look_yaw is not None or self._escape_down is not None:
             return
-        seen_at, _, sigma, gamma = self._window[-1]
-        if state.time_s - seen_at <= a.lost_feature_timeout_s:
+        if not self._window_stale(state.time_s):
             return
+        _, _, sigma, gamma = self._window[-1]
         view = box_for(self._coverage, sigma, gamma)
         side = view.azimuth_edge_side(sigma, gamma) if _limited(view) else 0
         self._window.clear()
         if side != 0 and view is not None and view.depth(sigma, gamma) < VIEW_EDGE:
-            self._look_side = float(side)
-            self._start_look(state, events, "edge_look")
+            self._start_look(state, events, float(side), "edge_look")
+
+    def _window_stale(self, time_s: float) -> bool:
+        """Has the engagement window's last detection been ``lost_feature_timeout_s`` or
+        more ago at ``time_s`` (False for an empty window)?"""
+        return bool(self._window) and (
+            time_s - self._window[-1][0] > self.settings.avoidance.lost_feature_timeout_s
+        )
 
     def _look_turn_time(self) -> float:
         """Time (s) the heading hold takes at most to come within the look's tolerance: a
@@ -404,11 +410,7 @@ class VpcAvoider:
         rig, which sees every azimuth but not every σ: a descent from an object seen once
         near the zenith took it out of a fisheye pair's view, and the call-off then climbed
         back towards it (met at 0.43 m, kept at 2.1 m with the climb from the engagement)."""
-        if (
-            self._window
-            and feature.time_s - self._window[-1][0]
-            > self.settings.avoidance.lost_feature_timeout_s
-        ):
+        if self._window_stale(feature.time_s):
             self._window.clear()  # a stale partial window says nothing about the LOS rate
         self._window.append(
             (feature.time_s, state.yaw + feature.gamma, feature.sigma, feature.gamma)
