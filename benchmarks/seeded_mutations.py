@@ -661,7 +661,7 @@ MUTATIONS = [
     Mutation(
         "detection_state_without_its_tilt",
         f"{PKG}/sim/montecarlo.py",
-        '        max(abs(float(s["roll"][k])), abs(float(s["pitch"][k]))),',
+        "        max(abs(aircraft.roll), abs(aircraft.pitch)),",
         "        None,",
         ("test/test_montecarlo.py",),
     ),
@@ -674,9 +674,46 @@ MUTATIONS = [
     ),
     Mutation(
         "detection_state_velocity_in_the_body_frame",
+        f"{PKG}/sim/closed_loop.py",
+        "            [c * forward - n * lateral, n * forward + c * lateral, series"
+        '["v_down_true"][row]],',
+        '            [forward, lateral, series["v_down_true"][row]],',
+        ("test/test_montecarlo.py", "test/test_escape_oracle.py"),
+    ),
+    # The escape oracle: was there an escape from a violation's first detection?
+    Mutation(
+        "escape_oracle_without_the_tilt_limit",
+        f"{PKG}/sim/escape_oracle.py",
+        "    for tilt in (params.max_tilt_rad, params.max_tilt_rad / 2.0, 0.0):",
+        "    for tilt in (params.max_tilt_rad / 2.0, 0.0):",
+        ("test/test_escape_oracle.py",),
+    ),
+    Mutation(
+        "escape_oracle_roll_and_pitch_swapped",
+        f"{PKG}/sim/escape_oracle.py",
+        "            pitch, roll = -tilt * math.cos(direction), tilt * math.sin(direction)",
+        "            roll, pitch = -tilt * math.cos(direction), tilt * math.sin(direction)",
+        ("test/test_escape_oracle.py",),
+    ),
+    Mutation(
+        "escape_oracle_clock_not_advanced",
+        f"{PKG}/sim/escape_oracle.py",
+        "        here = object_start + object_velocity * (time_s + i * STEP_S)",
+        "        here = object_start + object_velocity * time_s",
+        ("test/test_escape_oracle.py",),
+    ),
+    Mutation(
+        "escape_oracle_never_run",
         f"{PKG}/sim/montecarlo.py",
-        "    aircraft_velocity = np.array([c * forward - n * lateral, n * forward + c * lateral])",
-        "    aircraft_velocity = np.array([forward, lateral])",
+        '        if row["violated_safety"] and not row["unavoidable"]:',
+        "        if False:",
+        ("test/test_montecarlo.py",),
+    ),
+    Mutation(
+        "no_escape_found_reversed",
+        f"{PKG}/sim/montecarlo_report.py",
+        '    return best is not None and math.isfinite(best) and best < row["safety_radius_m"]',
+        '    return best is not None and math.isfinite(best) and best > row["safety_radius_m"]',
         ("test/test_montecarlo.py",),
     ),
     # The LQRI's reference feed-forward

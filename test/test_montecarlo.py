@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,7 +10,7 @@ import pyarrow.parquet as pq
 import pytest
 from scipy.stats import beta
 
-from spherical_vpc_ros.sim import cli, montecarlo
+from spherical_vpc_ros.sim import cli, montecarlo, montecarlo_report
 from spherical_vpc_ros.sim.encounters import EncounterModel
 from spherical_vpc_ros.sim.montecarlo import (
     EncounterTask,
@@ -203,6 +204,39 @@ def test_unavoidable_encounters_are_counted_apart_from_the_avoidable_violations(
     assert group["unavoidable"] == 1 and group["unavoidable_violations"] == 1
     assert group["avoidable_violations"] == 1
     assert group["avoidable_violation_rate_95ci"] == list(violation_interval(1, 2))
+
+
+def test_avoidable_violations_without_an_escape_are_counted_apart_in_stats_and_report(model):
+    """Of the avoidable violations, those whose best constant escape broke the sphere
+    too are 'no escape found'; a row without the oracle's figure (an older campaign's,
+    or NaN) counts as escapable."""
+    rows = montecarlo.run_batch(model, plan(model, 5))
+    radius = rows[0]["safety_radius_m"]
+    bests = [radius - 0.01, radius - 0.3, radius + 0.2, math.nan, None]
+    for row, best in zip(rows, bests, strict=True):
+        row["violated_safety"], row["unavoidable"], row["best_escape_m"] = True, False, best
+    del rows[4]["best_escape_m"]
+    stats = campaign_stats(rows)
+    group = stats["overall"]
+    assert group["avoidable_violations"] == 5
+    assert group["avoidable_violations_no_escape_found"] == 2
+    assert "5 (2 no escape found) [" in montecarlo_report._markdown(stats, "t", False)
+    rows[0]["unavoidable"] = True  # an unavoidable violation is not among them
+    assert campaign_stats(rows)["overall"]["avoidable_violations_no_escape_found"] == 1
+
+
+def test_the_escape_oracle_runs_for_the_violations_the_verdict_leaves_avoidable(
+    model, monkeypatch
+):
+    """A 20 m sphere: every run is violated. Left avoidable, each row carries its best
+    escape's least range (inside that sphere); called unavoidable, none (NaN)."""
+    wide = dataclasses.replace(model, safety_radius_m=20.0)
+    monkeypatch.setattr(montecarlo, "is_unavoidable", lambda *_: False)
+    rows = montecarlo.run_batch(wide, plan(wide, 2))
+    assert all(r["violated_safety"] and r["error"] == "" for r in rows)
+    assert all(0.0 < r["best_escape_m"] < 20.0 for r in rows)
+    monkeypatch.setattr(montecarlo, "is_unavoidable", lambda *_: True)
+    assert math.isnan(montecarlo.run_batch(wide, plan(wide, 1))[0]["best_escape_m"])
 
 
 def test_the_unavoidable_verdict_is_taken_from_the_runs_first_detection(model):

@@ -168,6 +168,31 @@ def run_scenario(scenario: Scenario, *, solver: VpcSolver | None = None) -> Simu
     return SimulationResult(scenario, series, metrics, events)
 
 
+def first_detection_row(series: dict[str, np.ndarray]) -> int | None:
+    """The control step at which the avoider first had a feature (None: never)."""
+    seen = np.flatnonzero(np.isfinite(series["sigma_meas"]))
+    return int(seen[0]) if len(seen) else None
+
+
+def true_state_at(series: dict[str, np.ndarray], row: int) -> PlantState:
+    """The aircraft's true state (world NED) at control step ``row`` of a run's series
+    (velocities are recorded in the level frame: rotated back by the yaw)."""
+    yaw = float(series["yaw"][row])
+    c, n = math.cos(yaw), math.sin(yaw)
+    forward, lateral = float(series["v_forward_true"][row]), float(series["v_lateral_true"][row])
+    return PlantState(
+        position=np.array([series[axis][row] for axis in ("north", "east", "down")], dtype=float),
+        velocity=np.array(
+            [c * forward - n * lateral, n * forward + c * lateral, series["v_down_true"][row]],
+            dtype=float,
+        ),
+        yaw=yaw,
+        yaw_rate=float(series["yaw_rate_true"][row]),
+        roll=float(series["roll"][row]),
+        pitch=float(series["pitch"][row]),
+    )
+
+
 def object_offsets(series: dict[str, np.ndarray], rows: Any = slice(None)) -> np.ndarray:
     """Object minus aircraft position (world NED, m) at the control steps ``rows``, (n, 3)."""
     return np.column_stack(

@@ -32,8 +32,10 @@ from spherical_vpc_ros.core.vpc.solver import VpcSolver
 from spherical_vpc_ros.sim.closed_loop import (
     MODE_CODES,
     SimulationResult,
+    first_detection_row,
     object_offsets,
     run_scenario,
+    true_state_at,
 )
 from spherical_vpc_ros.sim.encounters import (
     DetectionState,
@@ -42,6 +44,7 @@ from spherical_vpc_ros.sim.encounters import (
     draw_encounter,
     is_unavoidable,
 )
+from spherical_vpc_ros.sim.escape_oracle import escape_from_first_detection
 from spherical_vpc_ros.sim.scenario import Scenario
 
 #: Columns that measure this machine, not the encounter: excluded when comparing runs.
@@ -95,6 +98,11 @@ def run_encounter(
         detected = row["first_detection_s"]
         row["outside_coverage"] = not detected < params["cpa_no_avoid_time_s"]
         row["unavoidable"] = is_unavoidable(scenario, detection)
+        # A violation the verdict leaves avoidable: did any escape exist (sim.escape_oracle)?
+        escape = None
+        if row["violated_safety"] and not row["unavoidable"]:
+            escape = escape_from_first_detection(result)
+        row["best_escape_m"] = escape.min_range_m if escape is not None else math.nan
         row["error"] = ""
     except Exception as error:  # one broken encounter must not end a campaign: record it
         row.update(_failed_outcome())
@@ -106,24 +114,18 @@ def run_encounter(
 def run_detection_state(result: SimulationResult) -> DetectionState | None:
     """The run's true state at its first detection (None: the avoider had none)."""
     s = result.series
-    seen = np.flatnonzero(np.isfinite(s["sigma_meas"]))
-    if not len(seen):
+    k = first_detection_row(s)
+    if k is None:
         return None
-    k = int(seen[0])
-    yaw = float(s["yaw"][k])
-    c, n = math.cos(yaw), math.sin(yaw)
-    forward, lateral = float(s["v_forward_true"][k]), float(s["v_lateral_true"][k])
-    aircraft_velocity = np.array([c * forward - n * lateral, n * forward + c * lateral])
-    aircraft_velocity = np.append(aircraft_velocity, float(s["v_down_true"][k]))
-    aircraft = np.array([s["north"][k], s["east"][k], s["down"][k]])
+    aircraft = true_state_at(s, k)
     obj = np.array([s["object_north"][k], s["object_east"][k], s["object_down"][k]])
-    relative_velocity = np.array(result.scenario.object.velocity_ned) - aircraft_velocity
+    relative_velocity = np.array(result.scenario.object.velocity_ned) - aircraft.velocity
     return DetectionState(
         float(s["t"][k]),
-        as_triple(obj - aircraft),
+        as_triple(obj - aircraft.position),
         as_triple(relative_velocity),
         float(np.min(s["range"][: k + 1])),
-        max(abs(float(s["roll"][k])), abs(float(s["pitch"][k]))),
+        max(abs(aircraft.roll), abs(aircraft.pitch)),
     )
 
 
@@ -184,6 +186,7 @@ def _failed_outcome() -> dict[str, Any]:
         "feature_losses": 0, "time_in_avoidance_s": nan, "altitude_excursion_m": nan,
         "min_altitude_m": nan, "extra_path_m": nan, "solver_failures": 0,
         "solver_ms_median": None, "duration_s": nan, "roc_cost": [], "roc_safe": [],
+        "best_escape_m": nan,
     }  # fmt: skip
 
 

@@ -34,6 +34,13 @@ def violation_interval(violations: int, runs: int) -> tuple[float, float]:
     return float(ci.low), float(ci.high)
 
 
+def _no_escape_found(row: dict[str, Any]) -> bool:
+    """Did the escape oracle's best escape break the sphere too? (False where it was not
+    run: rows of older campaigns count as escapable.)"""
+    best = row.get("best_escape_m")
+    return best is not None and math.isfinite(best) and best < row["safety_radius_m"]
+
+
 def _group_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
     ok = [r for r in rows if not r["error"]]
     n = len(ok)
@@ -43,6 +50,7 @@ def _group_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
     low, high = violation_interval(violations, n)
     avoidable = [r for r in ok if not r.get("unavoidable", False)]
     avoidable_violations = sum(bool(r["violated_safety"]) for r in avoidable)
+    at_the_limit = sum(bool(r["violated_safety"]) and _no_escape_found(r) for r in avoidable)
 
     def quantiles(values: np.ndarray) -> dict[str, float] | None:
         if len(values) == 0:
@@ -66,6 +74,8 @@ def _group_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "avoidable_violation_rate_95ci": list(
             violation_interval(avoidable_violations, len(avoidable))
         ),
+        # ... of which no constant full-effort escape kept the sphere (sim.escape_oracle)
+        "avoidable_violations_no_escape_found": at_the_limit,
         "miss_distance_m": quantiles(miss),
         "cpa_no_avoid_m_max": float(column("cpa_no_avoid_m").max()) if n else None,
         "stop_rate": reasons.count("stopped") / n if n else None,  # J_OPT ≤ ε
@@ -212,6 +222,12 @@ def _radius(rows: list[dict[str, Any]]) -> float:
     return float(values.pop()) if len(values) == 1 else math.nan
 
 
+def _no_escape_note(group: dict[str, Any]) -> str:
+    """'(k no escape found) ' for a group with such violations, else nothing."""
+    k = group.get("avoidable_violations_no_escape_found", 0)
+    return f"({k} no escape found) " if k else ""
+
+
 def _fmt(value: Any, digits: int = 2) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "–"
@@ -228,7 +244,10 @@ def _markdown(stats: dict[str, Any], title: str, with_roc: bool) -> str:
         "object, both flying straight on, at some instant inside R wherever the aircraft "
         "could be by then inside the avoider's envelope and acceleration limits (its reach "
         "across and up or down bounded apart; sim.encounters.is_unavoidable); counted in the "
-        "violations, and apart.",
+        "violations, and apart. Of the avoidable violations, those marked 'no escape "
+        "found' broke the sphere under every constant full-effort command flown from the "
+        "true state at the first detection with the object's motion known "
+        "(sim.escape_oracle): at the physical limit as far as that search tells.",
         "",
         "| class | runs | violations | rate [95 % CI] | unavoidable (violated) | "
         "avoidable violations [95 % CI] | miss min / p5 / median (m) | "
@@ -244,7 +263,7 @@ def _markdown(stats: dict[str, Any], title: str, with_roc: bool) -> str:
             f"| {name} | {g['runs']} | {g['violations']} | {_fmt(g['violation_rate'])} "
             f"[{g['violation_rate_95ci'][0]:.3f}, {g['violation_rate_95ci'][1]:.3f}] | "
             f"{g['unavoidable']} ({g['unavoidable_violations']}) | {g['avoidable_violations']} "
-            f"[{g['avoidable_violation_rate_95ci'][0]:.3f}, "
+            f"{_no_escape_note(g)}[{g['avoidable_violation_rate_95ci'][0]:.3f}, "
             f"{g['avoidable_violation_rate_95ci'][1]:.3f}] | "
             f"{_fmt(miss.get('min'))} / {_fmt(miss.get('p5'))} / {_fmt(miss.get('median'))} | "
             f"{_fmt(g['stop_rate'])} | {_fmt(g['timeout_rate'])} | {_fmt(g['resumed_rate'])} | "

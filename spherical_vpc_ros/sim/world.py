@@ -16,6 +16,14 @@ from spherical_vpc_ros.sim.scenario import Scenario
 from spherical_vpc_ros.sim.sensors import DelayLine, FeatureSensor, MocapSample, MocapSensor
 
 
+def plant_parameters(scenario: Scenario) -> PlantParameters:
+    """The simulated aircraft of ``scenario``: its model's mass, gravity and yaw damping."""
+    m = scenario.vpc.model
+    return PlantParameters(
+        mass_kg=m.mass_kg, gravity_mps2=m.gravity_mps2, yaw_damping=m.yaw_damping
+    )
+
+
 class World:
     """Plant, object and sensors of a scenario, advanced by :meth:`advance`."""
 
@@ -29,12 +37,7 @@ class World:
             velocity=np.array([c * a.forward_speed_mps, s * a.forward_speed_mps, 0.0]),
             yaw=a.yaw,
         )
-        self.plant = QuadrotorPlant(
-            PlantParameters(
-                mass_kg=m.mass_kg, gravity_mps2=m.gravity_mps2, yaw_damping=m.yaw_damping
-            ),
-            self.truth,
-        )
+        self.plant = QuadrotorPlant(plant_parameters(scenario), self.truth)
         self.mocap = MocapSensor(scenario.mocap, self.rng)
         self.camera = FeatureSensor(scenario.sensor, self.rng)
         self.delay = DelayLine(scenario.sensor.delay_s)

@@ -402,14 +402,18 @@ class VpcAvoider:
         its vertical escape starts at once, not after the window (0.4 s can be a third of
         the time left); the side comes from its σ as in choose_references. One seen there
         within a window of the avoider's start did not come in — it was there, as far as
-        anything tells — and gets none. Where the whole sphere is seen (the virtual point),
-        an object first seen off the nose (``side_escape_bearing``) likewise starts the side
-        escape's climb (or descent) at once, the speed held: the engagement, a window later,
-        decides its side from σ* and whether to back off (0.4 s of a few seconds' notice is
-        an overtaker's whole margin); an object remembered as passed gets none. Not with a
-        rig, which sees every azimuth but not every σ: a descent from an object seen once
-        near the zenith took it out of a fisheye pair's view, and the call-off then climbed
-        back towards it (met at 0.43 m, kept at 2.1 m with the climb from the engagement)."""
+        anything tells — and gets none (escaped too, on 4600 forward-camera encounters, it
+        kept a descender in the image's top corner, 0.32 → 2.2 m, but broke six distant
+        obliques and crossers in its side corners, 1.4–2.4 → 0.20–0.43 m: the edge entry's
+        s* and early stop suit a close newcomer). Where the whole sphere is seen (the
+        virtual point), an object first seen off the nose (``side_escape_bearing``)
+        likewise starts the side escape's climb (or descent) at once, the speed held: the
+        engagement, a window later, decides its side from σ* and whether to back off (0.4 s
+        of a few seconds' notice is an overtaker's whole margin); an object remembered as
+        passed gets none. Not with a rig, which sees every azimuth but not every σ: a
+        descent from an object seen once near the zenith took it out of a fisheye pair's
+        view, and the call-off then climbed back towards it (met at 0.43 m, kept at 2.1 m
+        with the climb from the engagement)."""
         if self._window_stale(feature.time_s):
             self._window.clear()  # a stale partial window says nothing about the LOS rate
         self._window.append(

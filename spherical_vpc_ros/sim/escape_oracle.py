@@ -1,0 +1,124 @@
+"""Was there an escape? The best constant full-effort escape from a run's first detection.
+
+:func:`.encounters.is_unavoidable` bounds from above how far the aircraft could get off
+its path (its horizontal and vertical reach, each at its limit at once): an encounter it
+calls avoidable may still have no escape. This module searches from below. From the true
+state at the avoider's first detection, with what the avoider never has — the object's
+range and velocity, no sensing delay, attitude commanded straight to the plant — it flies
+the simulated plant with each of a grid of constant commands held to the end: roll and
+pitch tilting the thrust ``tilt`` (the plant's limit, half of it, or level) towards one of
+``directions`` horizontal directions, the thrust at either bound or holding the height. The
+largest least range over the grid is a miss some manoeuvre reaches, so a violation whose
+best escape still breaks the sphere is at the physical limit as far as this search tells;
+one whose best escape keeps it is the avoider's to fix.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from spherical_vpc_ros.sim.closed_loop import SimulationResult, first_detection_row, true_state_at
+from spherical_vpc_ros.sim.plant import PlantCommand, PlantParameters, PlantState, QuadrotorPlant
+from spherical_vpc_ros.sim.scenario import Scenario
+from spherical_vpc_ros.sim.world import plant_parameters
+
+#: Integration step (s) between range checks: the plant's own step inside.
+STEP_S = 0.01
+#: Longest time (s) an escape is flown: the closest approach comes well before.
+MAX_HORIZON_S = 8.0
+
+
+@dataclass(frozen=True)
+class Escape:
+    """The best escape found: its least range (m) and the command that reached it —
+    the direction (deg) of the horizontal acceleration from the nose (right positive),
+    the tilt (deg) and the thrust (N)."""
+
+    min_range_m: float
+    direction_deg: float
+    tilt_deg: float
+    thrust_n: float
+
+
+def escape_from_first_detection(result: SimulationResult) -> Escape | None:
+    """:func:`best_constant_escape` from the run's true state at its first detection
+    (None: the avoider never had one)."""
+    row = first_detection_row(result.series)
+    if row is None:
+        return None
+    time_s = float(result.series["t"][row])
+    return best_constant_escape(result.scenario, true_state_at(result.series, row), time_s)
+
+
+def escape_horizon(relative_position: np.ndarray, relative_velocity: np.ndarray) -> float:
+    """Seconds to fly: 1 s past the closest approach of the unavoided relative motion
+    (at least 1 s, at most MAX_HORIZON_S)."""
+    speed2 = float(relative_velocity @ relative_velocity)
+    closest = -float(relative_position @ relative_velocity) / speed2 if speed2 > 0 else 0.0
+    return min(max(closest, 0.0) + 1.0, MAX_HORIZON_S)
+
+
+def best_constant_escape(
+    scenario: Scenario,
+    start: PlantState,
+    time_s: float,
+    *,
+    directions: int = 36,
+    plant: PlantParameters | None = None,
+) -> Escape:
+    """The best of the constant commands (module docstring) flown from ``start`` at run
+    time ``time_s``, the object flying straight on as in ``scenario``, in its mean wind."""
+    params = plant or plant_parameters(scenario)
+    low, high = scenario.vpc.thrust_bounds_n
+    object_start = np.asarray(scenario.object.position_ned, dtype=float)
+    object_velocity = np.asarray(scenario.object.velocity_ned, dtype=float)
+    wind = np.asarray(scenario.wind.velocity_ned, dtype=float)
+    relative = object_start + object_velocity * time_s - start.position
+    horizon = escape_horizon(relative, object_velocity - start.velocity)
+    steps = max(1, math.ceil(horizon / STEP_S))
+    best = Escape(-math.inf, math.nan, math.nan, math.nan)
+    for tilt in (params.max_tilt_rad, params.max_tilt_rad / 2.0, 0.0):
+        for k in range(directions if tilt > 0.0 else 1):
+            direction = 2.0 * math.pi * k / directions
+            # Pitch up brakes (−sin θ forward), roll right goes right (plant.py).
+            pitch, roll = -tilt * math.cos(direction), tilt * math.sin(direction)
+            level = params.mass_kg * params.gravity_mps2 / (math.cos(pitch) * math.cos(roll))
+            for thrust in (low, high, min(max(level, low), high)):
+                least = _fly(
+                    scenario,
+                    params,
+                    start,
+                    time_s,
+                    PlantCommand(thrust, 0.0, pitch, roll),
+                    steps,
+                    object_start,
+                    object_velocity,
+                    wind,
+                )
+                if least > best.min_range_m:
+                    best = Escape(least, math.degrees(direction), math.degrees(tilt), thrust)
+    return best
+
+
+def _fly(
+    scenario: Scenario,
+    params: PlantParameters,
+    start: PlantState,
+    time_s: float,
+    command: PlantCommand,
+    steps: int,
+    object_start: np.ndarray,
+    object_velocity: np.ndarray,
+    wind: np.ndarray,
+) -> float:
+    """The least range (m) over ``steps`` of STEP_S with ``command`` held."""
+    plant = QuadrotorPlant(params, start.copy())
+    least = float(np.linalg.norm(object_start + object_velocity * time_s - start.position))
+    for i in range(1, steps + 1):
+        plant.advance(command, STEP_S, wind, scenario.wind.drag_per_s)
+        here = object_start + object_velocity * (time_s + i * STEP_S)
+        least = min(least, float(np.linalg.norm(here - plant.state.position)))
+    return least
