@@ -689,10 +689,10 @@ MUTATIONS = [
         ("test/test_escape_oracle.py",),
     ),
     Mutation(
-        "escape_oracle_roll_and_pitch_swapped",
+        "escape_oracle_keeps_the_worst",
         f"{PKG}/sim/escape_oracle.py",
-        "            pitch, roll = -tilt * math.cos(direction), tilt * math.sin(direction)",
-        "            roll, pitch = -tilt * math.cos(direction), tilt * math.sin(direction)",
+        "                if least > best.min_range_m:",
+        "                if least < best.min_range_m or math.isinf(best.min_range_m):",
         ("test/test_escape_oracle.py",),
     ),
     Mutation(
