@@ -747,6 +747,28 @@ MUTATIONS = [
         COVERAGE_TESTS,
     ),
     Mutation(
+        "no_top_edge_look",
+        f"{PKG}/core/vpc/avoider.py",
+        "        elif _limited(view) and sigma > 0.5 * (view.sigma_min + view.sigma_max):",
+        "        elif False:",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "top_edge_look_also_at_the_bottom_edge",
+        f"{PKG}/core/vpc/avoider.py",
+        "        elif _limited(view) and sigma > 0.5 * (view.sigma_min + view.sigma_max):",
+        "        elif _limited(view):",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "top_edge_look_without_the_back_off",
+        f"{PKG}/core/vpc/avoider.py",
+        "                speed = a.edge_escape_speed_ratio"
+        " * self.settings.model.forward_speed_mps",
+        "                pass",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
         "return_look_away_from_the_objects_side",
         f"{PKG}/core/vpc/avoider.py",
         "        self._look_yaw = wrap_scalar(self.hold.yaw + side * a.return_look_angle)",

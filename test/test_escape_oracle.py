@@ -46,12 +46,14 @@ def test_the_best_escape_does_at_least_the_sideways_one_written_out(distance, sp
     """Rolled to the plant's tilt limit with the thrust holding the height, the aircraft
     accelerates sideways at g·tan θ: the best escape reaches at least that miss, and no
     more than the range left when the object reaches the start point plus ½ a t² at the
-    largest acceleration any thrust gives, T_max/m + g."""
+    largest acceleration any thrust gives, T_max/m + g — and less than the range at the
+    start, which closes at u before any acceleration has built up."""
     scenario = _head_on(distance, speed)
     best = best_constant_escape(scenario, PlantState(), 0.0, plant=INSTANT)
     g = INSTANT.gravity_mps2
     sideways = _least_range(distance, speed, g * math.tan(INSTANT.max_tilt_rad))
     assert best.min_range_m >= sideways - 2e-3
+    assert best.min_range_m < distance - 1e-3  # it closes before any escape tells
     largest = scenario.vpc.thrust_bounds_n[1] / INSTANT.mass_kg + g
     arrival = distance / speed
     assert best.min_range_m <= 0.5 * largest * arrival**2 + 1e-9

@@ -560,6 +560,7 @@ class VpcAvoiderNode(ManagedCommandNode):
                 "edge_escapes": avoider.counters.edge_escapes,
                 "side_escapes": avoider.counters.side_escapes,
                 "return_looks": avoider.counters.return_looks,
+                "brake_looks": avoider.counters.brake_looks,
                 "last_solve_ms": f"{solve_ms:.3f}",
                 "compiled": avoider.solver.compiled,
             }

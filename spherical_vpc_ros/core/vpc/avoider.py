@@ -153,6 +153,7 @@ class AvoiderCounters:
     edge_escapes: int = 0  # vertical escapes begun at an edge entry's first detection
     side_escapes: int = 0  # vertical escapes begun at an engagement on an object off the nose
     return_looks: int = 0  # looks towards an object's side before flying the old heading
+    brake_looks: int = 0  # back-offs that tilt a forward view up to an object lost over its top
     events: list[tuple[float, str]] = field(default_factory=list)
 
 
@@ -197,6 +198,7 @@ class VpcAvoider:
         self._look_yaw: float | None = None
         self._look_reached_at: float | None = None
         self._look_deadline = -math.inf
+        self._brake_until = -math.inf  # the top-edge look's back-off lasts until then
         self._started_at = math.nan  # time of the first step
         self._armed = False
         self._last_feature: FeatureMeasurement | None = None
@@ -301,7 +303,11 @@ class VpcAvoider:
         self._look_for_a_lost_window(state, events)
         heading = self._cruise_heading(state, events)
         if self._escape_down is None:
-            return self._cruise_output(state, events, replace(self.hold, yaw=heading))
+            speed = self.hold.forward_speed
+            if state.time_s < self._brake_until:
+                speed = a.edge_escape_speed_ratio * self.settings.model.forward_speed_mps
+            target = replace(self.hold, yaw=heading, forward_speed=speed)
+            return self._cruise_output(state, events, target)
         target = FlightCondition(heading, self._escape_down, self._escape_speed(state))
         return self._cruise_output(
             state, events, target, vertical_speed_gain=a.escape_vertical_speed_gain
@@ -328,8 +334,12 @@ class VpcAvoider:
         a limited view and none for ``lost_feature_timeout_s``: the object is just outside
         the view, where its bearing may hold all the way in (a collision course) — look
         towards that side (the return look's turn, event ``edge_look``), so that it is seen
-        again and engaged. Not during a vertical escape, nor after one is called off
-        (the object, last seen ``max_hold_s`` before, has passed as far as anything tells)."""
+        again and engaged. Lost over the view's top edge, a turn shows nothing more: back
+        off for ``return_look_s`` instead (``edge_escape_speed_ratio``, event
+        ``top_edge_look``) — braking pitches the nose, and a forward view with it, up (a
+        descender in the image's top corner from the start, seen in two frames: met at
+        0.32 m without). Not during a vertical escape, nor after one is called off (the
+        object, last seen ``max_hold_s`` before, has passed as far as anything tells)."""
         if self._look_yaw is not None or self._escape_down is not None:
             return
         if not self._window_stale(state.time_s):
@@ -338,8 +348,14 @@ class VpcAvoider:
         view = box_for(self._coverage, sigma, gamma)
         side = view.azimuth_edge_side(sigma, gamma) if _limited(view) else 0
         self._window.clear()
-        if side != 0 and view is not None and view.depth(sigma, gamma) < VIEW_EDGE:
+        if view is None or view.depth(sigma, gamma) >= VIEW_EDGE:
+            return
+        if side != 0:
             self._start_look(state, events, float(side), "edge_look")
+        elif _limited(view) and sigma > 0.5 * (view.sigma_min + view.sigma_max):
+            self._brake_until = state.time_s + self.settings.avoidance.return_look_s
+            self.counters.brake_looks += 1
+            events.append("top_edge_look")
 
     def _window_stale(self, time_s: float) -> bool:
         """Has the engagement window's last detection been ``lost_feature_timeout_s`` or
@@ -537,6 +553,7 @@ class VpcAvoider:
         )
         self._losses = 0
         self._look_yaw = None  # (a look that found something has done its job)
+        self._brake_until = -math.inf
         self.reference = np.array([state.yaw, 0.0, 0.0, sigma_ref, gamma_ref])
         self.mode = Mode.AVOID
         self._engaged_at = state.time_s
