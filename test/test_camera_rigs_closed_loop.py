@@ -79,6 +79,9 @@ def test_a_forward_camera_keeps_the_object_in_view_while_avoiding_and_resumes():
         ("forward_camera", "crossing_right", 442),  # 2.0×, was 0.29 m
         ("forward_camera", "descending", 1563),  # 1.5×, came in above: was 0.34 m
         ("forward_camera", "climbing", 1816),  # was 0.31 m
+        # In the image's top corner from the first frames, then just above it: the
+        # top-edge look's back-off tilts the view up onto it:
+        ("forward_camera", "descending", 7611),  # 0.7×, was 0.32 m
         ("fisheye_rig", "crossing_left", 3),
         ("fisheye_rig", "overtaking", 5),
         ("fisheye_rig", "overtaking", 136),  # 1.3×, J_OPT ≤ ε stop while closing: 0.47 m
