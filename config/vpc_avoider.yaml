@@ -66,7 +66,7 @@ vpc_avoider:
       edge_escape_altitude_m: 0.6
       # the vertical-speed loop of the edge escape and of the altitude guard: stiff, so that the thrust bound sets how fast it reaches the v_z bound or brakes a descent [1/s] (range 0.1 … 100)
       escape_vertical_speed_gain: 8.0
-      # forward speed during the edge escape (until the object is lost at the view's edge or the stop), as a multiple of model.forward_speed_mps: −1 backs off at cruise speed, 0 stops, 1 flies on (range -1 … 1)
+      # forward speed during the edge escape (until the object is lost at the view's edge or the stop) and the top-edge look, as a multiple of model.forward_speed_mps: −1 backs off at cruise speed, 0 stops, 1 flies on (range -1 … 1)
       edge_escape_speed_ratio: -1.0
       # side-step of an edge entry at a side (azimuth) edge: lateral speed away from the object, this × model.forward_speed_mps × |sin γ₀|, for edge_sidestep_s from its first detection; 0 = off (range 0 … 2)
       edge_sidestep_speed_ratio: 1.5
@@ -104,7 +104,7 @@ vpc_avoider:
       rearm_delay_s: 5.0
       # return look: after an object lost at the edge of a view limited in azimuth and not seen again, CRUISE first turns to the old heading plus this towards the object's side and holds it return_look_s, then flies the old heading; 0 = off [rad] (range 0 … 3.14159)
       return_look_angle: 0.523598776
-      # how long the return look holds its heading once there; 0 = off [s] (range 0 … 60)
+      # how long the return look holds its heading once there, and how long the top-edge look (detections stopped at a limited view's top edge before the engagement window completed) backs off at edge_escape_speed_ratio; 0 = off [s] (range 0 … 60)
       return_look_s: 2.0
       # after an engagement, an object aft and drifting aft does not engage again
       ignore_passed_objects: true

@@ -183,8 +183,8 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "avoidance.edge_escape_speed_ratio": (
         "",
         "forward speed during the edge escape (until the object is lost at the view's edge "
-        "or the stop), as a multiple of model.forward_speed_mps: −1 backs off at cruise "
-        "speed, 0 stops, 1 flies on",
+        "or the stop) and the top-edge look, as a multiple of model.forward_speed_mps: −1 "
+        "backs off at cruise speed, 0 stops, 1 flies on",
         -1.0,
         1.0,
     ),
@@ -198,7 +198,9 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     ),
     "avoidance.return_look_s": (
         "s",
-        "how long the return look holds its heading once there; 0 = off",
+        "how long the return look holds its heading once there, and how long the top-edge "
+        "look (detections stopped at a limited view's top edge before the engagement "
+        "window completed) backs off at edge_escape_speed_ratio; 0 = off",
         0.0,
         60.0,
     ),

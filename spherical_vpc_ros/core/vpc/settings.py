@@ -275,7 +275,9 @@ class AvoidanceSettings:
     # still crossing the old course. After re-arming, CRUISE first looks: it turns to the
     # old heading plus return_look_angle towards the object's last side, holds that
     # return_look_s (the view sweeps where the object would now be; a detection engages as
-    # any other), then flies the old heading. 0 (either): off.
+    # any other), then flies the old heading. 0 (either): off. Detections that stopped at
+    # the view's top edge before the engagement window completed: back off for
+    # return_look_s at edge_escape_speed_ratio instead (the top-edge look; 0 s: off).
     return_look_angle: float = math.radians(30.0)
     return_look_s: float = 2.0
     # After an engagement, an object aft of the beam drifting further aft (being left behind)
