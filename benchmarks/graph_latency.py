@@ -29,15 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
+from spherical_vpc_ros.nodes.graph import local_dds_environment
+
 # A private domain, shared with the source process this one starts (it inherits the env).
 DOMAIN = os.environ.setdefault("SVPC_LATENCY_DOMAIN", str(150 + os.getpid() % 50))
 os.environ["ROS_DOMAIN_ID"] = DOMAIN
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-# Large shared-memory segments: images travel whole (see config/fastdds_profile.xml).
-os.environ.setdefault(
-    "FASTRTPS_DEFAULT_PROFILES_FILE",
-    str(Path(__file__).resolve().parents[1] / "config" / "fastdds_profile.xml"),
-)
+local_dds_environment(os.environ)  # images travel whole (config/fastdds_profile.xml)
 
 import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402

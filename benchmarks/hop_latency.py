@@ -22,15 +22,13 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
+
+from spherical_vpc_ros.nodes.graph import local_dds_environment
 
 DOMAIN = os.environ.setdefault("SVPC_HOP_DOMAIN", str(100 + os.getpid() % 50))
 os.environ["ROS_DOMAIN_ID"] = DOMAIN
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault(
-    "FASTRTPS_DEFAULT_PROFILES_FILE",
-    str(Path(__file__).resolve().parents[1] / "config" / "fastdds_profile.xml"),
-)
+local_dds_environment(os.environ)  # the graph's FastDDS profile
 
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402

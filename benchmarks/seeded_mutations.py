@@ -698,8 +698,9 @@ MUTATIONS = [
     Mutation(
         "escape_oracle_clock_not_advanced",
         f"{PKG}/sim/escape_oracle.py",
-        "        here = object_start + object_velocity * (time_s + i * STEP_S)",
-        "        here = object_start + object_velocity * time_s",
+        "    path = object_start + np.outer(time_s + STEP_S * np.arange(steps + 1),"
+        " object_velocity)",
+        "    path = object_start + np.outer(np.full(steps + 1, time_s), object_velocity)",
         ("test/test_escape_oracle.py",),
     ),
     Mutation(
@@ -749,23 +750,22 @@ MUTATIONS = [
     Mutation(
         "no_top_edge_look",
         f"{PKG}/core/vpc/avoider.py",
-        "        elif _limited(view) and sigma > 0.5 * (view.sigma_min + view.sigma_max):",
+        "        elif sigma > 0.5 * (view.sigma_min + view.sigma_max):",
         "        elif False:",
         COVERAGE_TESTS,
     ),
     Mutation(
         "top_edge_look_also_at_the_bottom_edge",
         f"{PKG}/core/vpc/avoider.py",
-        "        elif _limited(view) and sigma > 0.5 * (view.sigma_min + view.sigma_max):",
-        "        elif _limited(view):",
+        "        elif sigma > 0.5 * (view.sigma_min + view.sigma_max):",
+        "        elif True:",
         COVERAGE_TESTS,
     ),
     Mutation(
         "top_edge_look_without_the_back_off",
         f"{PKG}/core/vpc/avoider.py",
-        "                speed = a.edge_escape_speed_ratio"
-        " * self.settings.model.forward_speed_mps",
-        "                pass",
+        "            speed = self._back_off_speed() if braking else self.hold.forward_speed",
+        "            speed = self.hold.forward_speed",
         COVERAGE_TESTS,
     ),
     Mutation(

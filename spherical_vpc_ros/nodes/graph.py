@@ -7,6 +7,7 @@ the same nodes with the same parameter files, remaps and sim-time setting.
 from __future__ import annotations
 
 import sys
+from collections.abc import MutableMapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,16 @@ FEATURE_TOPICS = {"virtual": "/sim/virtual_feature", "camera": "/camera/feature"
 def config_dir() -> Path:
     """The package's ``config`` directory (source tree or installed share)."""
     return default_scenario_dir().parent
+
+
+def local_dds_environment(env: MutableMapping[str, str]) -> None:
+    """What a graph on one machine needs in ``env``, where not set already: discovery
+    kept to this host, and the package's FastDDS profile (shared-memory segments that hold
+    a whole image: the default 512 KB would fragment 1280×720 frames)."""
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    profile = config_dir() / "fastdds_profile.xml"
+    if profile.exists():
+        env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(profile))
 
 
 @dataclass(frozen=True)

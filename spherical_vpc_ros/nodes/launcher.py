@@ -29,8 +29,8 @@ from pathlib import Path
 
 from spherical_vpc_ros.nodes.graph import (
     NodeLaunch,
-    config_dir,
     graph_nodes,
+    local_dds_environment,
     profile_names,
     profile_nodes,
 )
@@ -49,11 +49,8 @@ class Graph:
     def start(self) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         env = dict(os.environ)
-        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         env.setdefault("PYTHONUNBUFFERED", "1")
-        profile = config_dir() / "fastdds_profile.xml"  # whole images in shared memory
-        if profile.exists():
-            env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(profile))
+        local_dds_environment(env)
         for node in self.nodes:
             log = open(self.log_dir / f"{node.name}.log", "w", encoding="utf-8")  # noqa: SIM115
             self.processes[node.name] = subprocess.Popen(

@@ -203,11 +203,19 @@ def _straight_relative_motion(
     return r0, v_rel
 
 
+def closest_approach_time(relative_position: np.ndarray, relative_velocity: np.ndarray) -> float:
+    """Seconds from now to the closest approach of a straight relative motion, −r·v/|v|²
+    (0 if it is already past, or for no relative motion)."""
+    speed2 = float(relative_velocity @ relative_velocity)
+    if speed2 == 0.0:
+        return 0.0
+    return max(0.0, -float(relative_position @ relative_velocity) / speed2)
+
+
 def cpa_no_avoid(scenario: Scenario) -> tuple[float, float]:
     """(closest distance (m), its time (s)) if both flew straight on, within the run."""
     r0, v_rel = _straight_relative_motion(scenario)
-    speed2 = float(v_rel @ v_rel)
-    t = 0.0 if speed2 == 0.0 else float(np.clip(-(r0 @ v_rel) / speed2, 0.0, scenario.duration_s))
+    t = min(closest_approach_time(r0, v_rel), scenario.duration_s)
     return float(np.linalg.norm(r0 + v_rel * t)), t
 
 

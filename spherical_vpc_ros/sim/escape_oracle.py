@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from spherical_vpc_ros.sim.closed_loop import SimulationResult, first_detection_row, true_state_at
+from spherical_vpc_ros.sim.encounters import closest_approach_time
 from spherical_vpc_ros.sim.plant import PlantCommand, PlantParameters, PlantState, QuadrotorPlant
 from spherical_vpc_ros.sim.scenario import Scenario
 from spherical_vpc_ros.sim.world import plant_parameters
@@ -56,9 +57,7 @@ def escape_from_first_detection(result: SimulationResult) -> Escape | None:
 def escape_horizon(relative_position: np.ndarray, relative_velocity: np.ndarray) -> float:
     """Seconds to fly: 1 s past the closest approach of the unavoided relative motion
     (at least 1 s, at most MAX_HORIZON_S)."""
-    speed2 = float(relative_velocity @ relative_velocity)
-    closest = -float(relative_position @ relative_velocity) / speed2 if speed2 > 0 else 0.0
-    return min(max(closest, 0.0) + 1.0, MAX_HORIZON_S)
+    return min(closest_approach_time(relative_position, relative_velocity) + 1.0, MAX_HORIZON_S)
 
 
 def best_constant_escape(
@@ -79,6 +78,8 @@ def best_constant_escape(
     relative = object_start + object_velocity * time_s - start.position
     horizon = escape_horizon(relative, object_velocity - start.velocity)
     steps = max(1, math.ceil(horizon / STEP_S))
+    # The object's path, the same for every command: at the start, then every STEP_S.
+    path = object_start + np.outer(time_s + STEP_S * np.arange(steps + 1), object_velocity)
     best = Escape(-math.inf, math.nan, math.nan, math.nan)
     for tilt in (params.max_tilt_rad, params.max_tilt_rad / 2.0, 0.0):
         for k in range(directions if tilt > 0.0 else 1):
@@ -87,38 +88,26 @@ def best_constant_escape(
             pitch, roll = -tilt * math.cos(direction), tilt * math.sin(direction)
             level = params.mass_kg * params.gravity_mps2 / (math.cos(pitch) * math.cos(roll))
             for thrust in (low, high, min(max(level, low), high)):
-                least = _fly(
-                    scenario,
-                    params,
-                    start,
-                    time_s,
-                    PlantCommand(thrust, 0.0, pitch, roll),
-                    steps,
-                    object_start,
-                    object_velocity,
-                    wind,
-                )
+                command = PlantCommand(thrust, 0.0, pitch, roll)
+                least = _fly(params, start, command, path, wind, scenario.wind.drag_per_s)
                 if least > best.min_range_m:
                     best = Escape(least, math.degrees(direction), math.degrees(tilt), thrust)
     return best
 
 
 def _fly(
-    scenario: Scenario,
     params: PlantParameters,
     start: PlantState,
-    time_s: float,
     command: PlantCommand,
-    steps: int,
-    object_start: np.ndarray,
-    object_velocity: np.ndarray,
+    path: np.ndarray,
     wind: np.ndarray,
+    drag_per_s: float,
 ) -> float:
-    """The least range (m) over ``steps`` of STEP_S with ``command`` held."""
+    """The least range (m) to the object's ``path`` (its position at the start, then
+    every STEP_S) with ``command`` held from ``start``."""
     plant = QuadrotorPlant(params, start.copy())
-    least = float(np.linalg.norm(object_start + object_velocity * time_s - start.position))
-    for i in range(1, steps + 1):
-        plant.advance(command, STEP_S, wind, scenario.wind.drag_per_s)
-        here = object_start + object_velocity * (time_s + i * STEP_S)
+    least = float(np.linalg.norm(path[0] - start.position))
+    for here in path[1:]:
+        plant.advance(command, STEP_S, wind, drag_per_s)
         least = min(least, float(np.linalg.norm(here - plant.state.position)))
     return least

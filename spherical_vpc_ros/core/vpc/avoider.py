@@ -303,9 +303,8 @@ class VpcAvoider:
         self._look_for_a_lost_window(state, events)
         heading = self._cruise_heading(state, events)
         if self._escape_down is None:
-            speed = self.hold.forward_speed
-            if state.time_s < self._brake_until:
-                speed = a.edge_escape_speed_ratio * self.settings.model.forward_speed_mps
+            braking = state.time_s < self._brake_until
+            speed = self._back_off_speed() if braking else self.hold.forward_speed
             target = replace(self.hold, yaw=heading, forward_speed=speed)
             return self._cruise_output(state, events, target)
         target = FlightCondition(heading, self._escape_down, self._escape_speed(state))
@@ -346,13 +345,13 @@ class VpcAvoider:
             return
         _, _, sigma, gamma = self._window[-1]
         view = box_for(self._coverage, sigma, gamma)
-        side = view.azimuth_edge_side(sigma, gamma) if _limited(view) else 0
         self._window.clear()
-        if view is None or view.depth(sigma, gamma) >= VIEW_EDGE:
+        if not _limited(view) or view.depth(sigma, gamma) >= VIEW_EDGE:
             return
+        side = view.azimuth_edge_side(sigma, gamma)
         if side != 0:
             self._start_look(state, events, float(side), "edge_look")
-        elif _limited(view) and sigma > 0.5 * (view.sigma_min + view.sigma_max):
+        elif sigma > 0.5 * (view.sigma_min + view.sigma_max):
             self._brake_until = state.time_s + self.settings.avoidance.return_look_s
             self.counters.brake_looks += 1
             events.append("top_edge_look")
@@ -793,10 +792,14 @@ class VpcAvoider:
     def _escape_speed(self, state: AircraftState) -> float:
         """Forward speed (m/s) flown during a vertical escape: backing off (or as
         ``edge_escape_speed_ratio`` says) — a side escape only while it backs off."""
-        a, m = self.settings.avoidance, self.settings.model
         # (a side escape's climb before its engagement: the climb only)
         if self._early_side or (self._side_escape and not self._side_escape_backs_off(state)):
-            return m.forward_speed_mps
+            return self.settings.model.forward_speed_mps
+        return self._back_off_speed()
+
+    def _back_off_speed(self) -> float:
+        """Forward speed (m/s) of a back-off: ``edge_escape_speed_ratio`` × cruise speed."""
+        a, m = self.settings.avoidance, self.settings.model
         return a.edge_escape_speed_ratio * m.forward_speed_mps
 
     def _side_escape_backs_off(self, state: AircraftState) -> bool:
