@@ -100,10 +100,10 @@ vpc_avoider:
       max_hold_s: 5.0
       # feature losses allowed in one engagement; the next one resumes (range 0 … 1000)
       max_feature_losses: 3
-      # detections ignored this long after RESUME [s] (range 0 … 10000)
+      # detections ignored this long after a stop (RESUME); not after stopped_passed_out_of_view, whose object seen again engages at once [s] (range 0 … 10000)
       rearm_delay_s: 5.0
       # return look: after an object lost at the edge of a view limited in azimuth and not seen again, CRUISE first turns to the old heading plus this towards the object's side and holds it return_look_s, then flies the old heading; 0 = off [rad] (range 0 … 3.14159)
-      return_look_angle: 0.523598776
+      return_look_angle: 1.047197551
       # how long the return look holds its heading once there, and how long the top-edge look (detections stopped at a limited view's top edge before the engagement window completed) backs off at edge_escape_speed_ratio; 0 = off [s] (range 0 … 60)
       return_look_s: 2.0
       # after an engagement, an object aft and drifting aft does not engage again

@@ -573,7 +573,9 @@ def test_after_losing_an_object_at_the_edge_the_return_looks_towards_its_side(ga
     assert "return_look" in out.events and avoider.counters.return_looks == 1
     side = math.copysign(1.0, gamma_deg)
     look = side * a.return_look_angle
-    assert out.yaw_rate_cmd == pytest.approx(a.heading_gain * look)  # (flying yaw 0)
+    b = avoider.settings.bounds  # (flying yaw 0; 60° at the heading gain: at the bound)
+    turn = float(np.clip(a.heading_gain * look, b.yaw_rate_cmd_min, b.yaw_rate_cmd_max))
+    assert out.yaw_rate_cmd == pytest.approx(turn) and abs(turn) > 0.1
     t += 0.04
     reached_at = t
     while t < reached_at + a.return_look_s - 0.05:  # along the look's heading: held
@@ -582,7 +584,59 @@ def test_after_losing_an_object_at_the_edge_the_return_looks_towards_its_side(ga
         t += 0.04
     out = avoider.step(_state(reached_at + a.return_look_s + 0.01, yaw=look), None)
     assert out.events == ("return_look_done",)
-    assert out.yaw_rate_cmd == pytest.approx(-a.heading_gain * look)  # back to the old one
+    assert out.yaw_rate_cmd == pytest.approx(-turn)  # back to the old one
+
+
+def _lost_at_the_edge_for_good(avoider: VpcAvoider, gamma_deg: float) -> float:
+    """Engage an object at ``gamma_deg``, let it drift out past the view's edge and fly
+    the HOLD out: the time of the stop (stopped_passed_out_of_view)."""
+    t, _ = _engage(avoider, 75.0, gamma_deg)
+    for gamma in np.linspace(abs(gamma_deg), 44.0, 10):
+        avoider.step(_state(t), _feature(t, 75.0, math.copysign(float(gamma), gamma_deg)))
+        t += 0.04
+    while avoider.mode is not Mode.RESUME:
+        out = avoider.step(_state(t), None)
+        assert t < 30.0
+        t += 0.04
+    assert "stopped_passed_out_of_view" in out.events
+    return t - 0.04
+
+
+@pytest.mark.parametrize("gamma_deg", [25.0, -25.0])
+def test_an_object_lost_out_of_view_and_seen_again_in_resume_engages_at_once(gamma_deg):
+    """Lost at the view's edge and not seen for max_hold_s: seen again while RESUME flies
+    on (before rearm_delay_s), it has not passed — a window of it engages (a descender
+    back in view 1.7 s after such a stop, ignored for 5 s: met at 0.30 m); the return
+    look due at the re-arm is dropped with it."""
+    avoider = _forward_view_avoider()
+    a = avoider.settings.avoidance
+    stopped = _lost_at_the_edge_for_good(avoider, gamma_deg)
+    t = stopped + 1.0
+    while avoider.mode is Mode.RESUME:
+        avoider.step(_state(t), _feature(t, 80.0, gamma_deg * 0.8))
+        assert t < stopped + a.rearm_delay_s - 1.0  # long before the re-arm
+        t += 0.04
+    assert avoider.mode is Mode.AVOID and avoider.counters.engagements == 2
+    assert t - (stopped + 1.0) == pytest.approx(a.engage_window_s, abs=0.09)
+    assert avoider._look_side == 0.0  # no return look due any more
+
+
+def test_after_a_stop_that_saw_the_object_last_in_view_resume_ignores_detections():
+    """A time-bound (or J_OPT) stop saw the object last inside the view: RESUME turns
+    away from it and ignores detections until rearm_delay_s, as before."""
+    avoider = _forward_view_avoider(max_avoid_time_s=0.5)
+    a = avoider.settings.avoidance
+    t, _ = _engage(avoider, 80.0, 20.0)
+    while avoider.mode is Mode.AVOID:
+        avoider.step(_state(t), _feature(t, 80.0, 20.0))
+        t += 0.04
+    stopped = t - 0.04
+    assert avoider.mode is Mode.RESUME
+    while t < stopped + a.rearm_delay_s - 0.05:
+        out = avoider.step(_state(t), _feature(t, 80.0, 20.0))
+        assert out.mode is Mode.RESUME
+        t += 0.04
+    assert avoider.counters.engagements == 1
 
 
 def test_a_return_look_that_never_gets_there_ends_at_its_deadline():
@@ -1311,9 +1365,10 @@ def test_an_object_lost_at_a_side_edge_before_its_window_completed_is_looked_for
     assert len(looked) == (1 if look_side else 0)
     if look_side:
         assert looked[0].time_s > 0.04 + a.lost_feature_timeout_s
-        assert looked[0].yaw_rate_cmd == pytest.approx(
-            a.heading_gain * look_side * a.return_look_angle
-        )
+        b = avoider.settings.bounds  # (60° at the heading gain: at the yaw-rate bound)
+        turn = a.heading_gain * look_side * a.return_look_angle
+        turn = float(np.clip(turn, b.yaw_rate_cmd_min, b.yaw_rate_cmd_max))
+        assert looked[0].yaw_rate_cmd == pytest.approx(turn) and abs(turn) > 0.1
         out = avoider.step(
             _state(looked[0].time_s + 0.5, yaw=look_side * a.return_look_angle), None
         )

@@ -14,7 +14,8 @@ from spherical_vpc_ros.core.coverage import limited_coverage
 from spherical_vpc_ros.core.vpc.avoider import Mode
 from spherical_vpc_ros.nodes.graph import config_dir
 from spherical_vpc_ros.sim.closed_loop import MODE_CODES, run_scenario
-from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter
+from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter, is_unavoidable
+from spherical_vpc_ros.sim.montecarlo import run_detection_state
 from spherical_vpc_ros.sim.scenario import scenario_from_dict
 from spherical_vpc_ros.sim.sensors import avoider_settings
 
@@ -82,6 +83,11 @@ def test_a_forward_camera_keeps_the_object_in_view_while_avoiding_and_resumes():
         # In the image's top corner from the first frames, then just above it: the
         # top-edge look's back-off tilts the view up onto it:
         ("forward_camera", "descending", 7611),  # 0.7×, was 0.32 m
+        # Near a side edge from the first frames, far: the view given up, lost at its edge
+        # within a second and never seen again, still closing out of view when the course
+        # was resumed; the return look at 60° (not 30°) finds it again:
+        ("forward_camera", "oblique", 1003088),  # 1.5×, was 0.46 m
+        ("forward_camera", "climbing", 1002699),  # 2.6×, was 0.49 m
         ("fisheye_rig", "crossing_left", 3),
         ("fisheye_rig", "overtaking", 5),
         ("fisheye_rig", "overtaking", 136),  # 1.3×, J_OPT ≤ ε stop while closing: 0.47 m
@@ -98,6 +104,25 @@ def test_camera_rigs_keep_the_sphere_on_fast_encounters(rig, class_name, seed):
     assert not m["violated_safety"], (rig, class_name, seed, m["min_range_m"])
     assert m["stop_reason"] is not None  # it resumed
     assert _hold_spans(result.series) <= scenario.vpc.avoidance.max_hold_s + 0.1
+
+
+def test_an_object_back_in_view_after_a_loss_out_of_view_is_engaged_at_once():
+    """A descender at 0.8× that enters the view 0.8 s before the sphere on its drawn path
+    (so the draw calls it unavoidable), seen a little earlier in the run (the run's own
+    verdict: avoidable): escaped, lost at the view's edge, not seen for max_hold_s, then
+    back in view while RESUME flew on — ignored until the re-arm it was met at 0.30 m;
+    engaged at once it is kept."""
+    model = dataclasses.replace(MODEL, sensor_modes=("forward_camera",))
+    scenario, params = draw_encounter(model, "descending", 1001060)
+    assert params["cpa_no_avoid_m"] < 0.5
+    result = run_scenario(scenario)
+    assert not is_unavoidable(scenario, run_detection_state(result))
+    events = [event for _, event in result.events]
+    assert "stopped_passed_out_of_view" in events
+    assert events.index("engaged", events.index("stopped_passed_out_of_view")) < (
+        events.index("rearmed") if "rearmed" in events else len(events)
+    )
+    assert not result.metrics["violated_safety"], result.metrics["min_range_m"]
 
 
 def test_an_object_a_forward_camera_never_sees_is_flagged_not_counted():

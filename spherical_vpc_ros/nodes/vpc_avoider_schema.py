@@ -302,7 +302,13 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "avoidance.min_avoid_time_s": ("s", "no stop before this long in AVOID", 0.0, 1e4),
     "avoidance.lost_feature_timeout_s": ("s", "predict a lost feature this long", 0.0, 60.0),
     "avoidance.on_feature_lost": ("", "'hold' (stop and wait) or 'resume'", None, None),
-    "avoidance.rearm_delay_s": ("s", "detections ignored this long after RESUME", 0.0, 1e4),
+    "avoidance.rearm_delay_s": (
+        "s",
+        "detections ignored this long after a stop (RESUME); not after "
+        "stopped_passed_out_of_view, whose object seen again engages at once",
+        0.0,
+        1e4,
+    ),
     "avoidance.max_feature_lead_s": (
         "s",
         "features stamped further ahead of the state are rejected",

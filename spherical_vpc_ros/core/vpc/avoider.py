@@ -30,9 +30,10 @@
 * RESUME – after the stop: return to the flight condition held before detection; new
   detections are ignored for ``rearm_delay_s``, then CRUISE, where an object being left
   behind (aft and drifting aft, ``ignore_passed_objects``) does not engage again. After an
-  object was lost at the edge of a view limited in azimuth for good, CRUISE first looks
-  towards its last side (the *return look*, ``return_look_angle``) before it flies the old
-  heading.
+  object was lost at the edge of a view limited in azimuth for good, it is not ignored —
+  seen again while RESUME flies on, it has not passed, and its window engages — and CRUISE
+  first looks towards its last side (the *return look*, ``return_look_angle``) before it
+  flies the old heading.
 """
 
 from __future__ import annotations
@@ -252,7 +253,7 @@ class VpcAvoider:
             side, self._look_side = self._look_side, 0.0
             self._start_look(state, events, side)
         if (
-            self.mode is Mode.CRUISE
+            (self.mode is Mode.CRUISE or self._watching_out_of_view())
             and fresh
             and feature is not None
             and self._window_complete(state, feature, events)
@@ -355,6 +356,13 @@ class VpcAvoider:
             self._brake_until = state.time_s + self.settings.avoidance.return_look_s
             self.counters.brake_looks += 1
             events.append("top_edge_look")
+
+    def _watching_out_of_view(self) -> bool:
+        """RESUME after an object was lost at a limited view's edge for good (its side kept
+        for the return look): it had not been seen for max_hold_s, so a window of it seen
+        again is judged now, not after rearm_delay_s — passed (aft drift) it is ignored,
+        closing it engages."""
+        return self.mode is Mode.RESUME and self._look_side != 0.0
 
     def _window_stale(self, time_s: float) -> bool:
         """Has the engagement window's last detection been ``lost_feature_timeout_s`` or
@@ -552,6 +560,7 @@ class VpcAvoider:
         )
         self._losses = 0
         self._look_yaw = None  # (a look that found something has done its job)
+        self._look_side = 0.0  # (nor is one due after an engagement from RESUME)
         self._brake_until = -math.inf
         self.reference = np.array([state.yaw, 0.0, 0.0, sigma_ref, gamma_ref])
         self.mode = Mode.AVOID

@@ -269,7 +269,9 @@ class AvoidanceSettings:
     on_feature_lost: LostBehaviour = "hold"
     max_hold_s: float = 5.0  # HOLD (feature lost) never lasts longer: stop and resume
     max_feature_losses: int = 3  # the next loss in one engagement stops (no chatter)
-    rearm_delay_s: float = 5.0  # after RESUME, ignore detections this long
+    # After a stop, ignore detections this long (not after stopped_passed_out_of_view: that
+    # object was not seen for max_hold_s, and one seen again then has not passed).
+    rearm_delay_s: float = 5.0
     # With a view limited in azimuth, an object lost at the view's edge and not seen again
     # (stopped_passed_out_of_view) need not have gone: a slower crosser turned away from is
     # still crossing the old course. After re-arming, CRUISE first looks: it turns to the
@@ -278,7 +280,7 @@ class AvoidanceSettings:
     # any other), then flies the old heading. 0 (either): off. Detections that stopped at
     # the view's top edge before the engagement window completed: back off for
     # return_look_s at edge_escape_speed_ratio instead (the top-edge look; 0 s: off).
-    return_look_angle: float = math.radians(30.0)
+    return_look_angle: float = math.radians(60.0)
     return_look_s: float = 2.0
     # After an engagement, an object aft of the beam drifting further aft (being left behind)
     # does not engage again; one closing, or seen forward of the beam, still does.
