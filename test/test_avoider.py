@@ -547,14 +547,20 @@ def test_a_feature_drifting_out_of_view_is_let_pass_not_chased():
     assert all(o.yaw_rate_cmd < -0.1 for o in hold[:5])
 
 
+def _drifted_out_past_the_edge(avoider: VpcAvoider, gamma_deg: float) -> float:
+    """Engage an object at ``gamma_deg`` and let it drift out past the view's edge: the
+    time of the next step."""
+    t, _ = _engage(avoider, 75.0, gamma_deg)
+    for gamma in np.linspace(abs(gamma_deg), 44.0, 10):
+        avoider.step(_state(t), _feature(t, 75.0, math.copysign(float(gamma), gamma_deg)))
+        t += 0.04
+    return t
+
+
 def _lost_at_the_edge_and_rearmed(avoider: VpcAvoider, gamma_deg: float) -> tuple[float, object]:
     """Engage an object at ``gamma_deg``, let it drift out past the view's edge, fly the
     HOLD and RESUME out; the time and output of the re-arming step."""
-    t, _ = _engage(avoider, 75.0, gamma_deg)
-    side = math.copysign(1.0, gamma_deg)
-    for gamma in np.linspace(abs(gamma_deg), 44.0, 10):
-        avoider.step(_state(t), _feature(t, 75.0, side * float(gamma)))
-        t += 0.04
+    t = _drifted_out_past_the_edge(avoider, gamma_deg)
     while True:
         out = avoider.step(_state(t), None)
         if "rearmed" in out.events:
@@ -590,10 +596,7 @@ def test_after_losing_an_object_at_the_edge_the_return_looks_towards_its_side(ga
 def _lost_at_the_edge_for_good(avoider: VpcAvoider, gamma_deg: float) -> float:
     """Engage an object at ``gamma_deg``, let it drift out past the view's edge and fly
     the HOLD out: the time of the stop (stopped_passed_out_of_view)."""
-    t, _ = _engage(avoider, 75.0, gamma_deg)
-    for gamma in np.linspace(abs(gamma_deg), 44.0, 10):
-        avoider.step(_state(t), _feature(t, 75.0, math.copysign(float(gamma), gamma_deg)))
-        t += 0.04
+    t = _drifted_out_past_the_edge(avoider, gamma_deg)
     while avoider.mode is not Mode.RESUME:
         out = avoider.step(_state(t), None)
         assert t < 30.0
