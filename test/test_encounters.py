@@ -121,8 +121,9 @@ def test_time_to_sphere_matches_stepping_the_straight_lines(name):
 G = 9.81  # the model default
 
 
-def _close_head_on(speed_ratio: float = -1.0):
-    """An object 0.6 m ahead closing at 0.8 m/s; the aircraft level at 0.2 m/s along x."""
+def _close_head_on(speed_ratio: float = -1.0, sidestep_ratio: float = 1.5):
+    """An object 0.6 m ahead closing at 0.8 m/s; the aircraft level at 0.2 m/s along x,
+    backing off at ``speed_ratio`` and side-stepping at ``sidestep_ratio`` × cruise speed."""
     scenario, _ = draw_encounter(MODEL, "head_on", 3)
     return dataclasses.replace(
         scenario,
@@ -133,7 +134,9 @@ def _close_head_on(speed_ratio: float = -1.0):
         vpc=dataclasses.replace(
             scenario.vpc,
             avoidance=dataclasses.replace(
-                scenario.vpc.avoidance, edge_escape_speed_ratio=speed_ratio
+                scenario.vpc.avoidance,
+                edge_escape_speed_ratio=speed_ratio,
+                edge_sidestep_speed_ratio=sidestep_ratio,
             ),
         ),
     )
@@ -184,24 +187,27 @@ def test_an_object_detected_at_the_sphere_closing_fast_is_unavoidable():
     assert not params["unavoidable"]  # the model's encounters leave 10–20 s
     close = _close_head_on()
     # reaches the sphere in 0.1 m / 0.8 m/s = 0.125 s; escaping needs 0.5 m off the
-    # straight path: backing off (the edge escape's −1 × cruise speed, 2v away from the
-    # straight path) with the tilt lagging its command, and climbing at once at a_z
+    # straight path: backing off (the edge escape's −1 × cruise speed) and side-stepping
+    # (1.5 × cruise speed), at most |(−v, 1.5v)| + v away from the straight path, with the
+    # tilt lagging its command, and climbing at once at a_z
     _, a_z = acceleration_limits(close)
     tilt0 = cruise_tilt_bound(close)
     t = np.linspace(0.01, 2.0, 200)
-    written = np.hypot(_lagged_horizontal(close, 0.4, t, tilt0), _ramp(0.4, a_z, t))
+    away = 0.2 * (math.hypot(1.0, 1.5) + 1.0)
+    written = np.hypot(_lagged_horizontal(close, away, t, tilt0), _ramp(0.4, a_z, t))
     bound = deviation_bound(close, t)
     assert np.all(bound >= written - 1e-6) and np.all(bound <= written + 2e-3)
     # the lag costs ≈ v·τ of the backing off: more than a centimetre by 0.5 s
-    steady = np.hypot(_ramp(0.4, acceleration_limits(close)[0], t), _ramp(0.4, a_z, t))
+    steady = np.hypot(_ramp(away, acceleration_limits(close)[0], t), _ramp(0.4, a_z, t))
     assert np.all(bound <= steady + 2e-3) and steady[24] - bound[24] > 0.01
     grid = np.linspace(0.0, 3.0, 30_001)
-    reached = np.hypot(_lagged_horizontal(close, 0.4, grid, tilt0), _ramp(0.4, a_z, grid))
+    reached = np.hypot(_lagged_horizontal(close, away, grid, tilt0), _ramp(0.4, a_z, grid))
     first = grid[np.argmax(reached >= 0.5)]
     assert time_to_sphere(close) == pytest.approx(0.125)
     assert escape_time(close, 0.0) == pytest.approx(first, abs=3e-3)
-    held = _close_head_on(speed_ratio=1.0)
-    # speed held: only turning moves it sideways; climbing alone takes 0.5/v_z + v_z/(2 a_z)
+    held = _close_head_on(speed_ratio=1.0, sidestep_ratio=0.0)
+    # speed held, no side-step: only turning moves it sideways; climbing alone takes
+    # 0.5/v_z + v_z/(2 a_z)
     assert 0.5 / math.hypot(0.2, 0.4) < escape_time(held, 0.0) < 0.5 / 0.4 + 0.4 / (2 * a_z)
     assert is_unavoidable(close, straight_detection_state(close, close.sensor.delay_s))
 
@@ -247,14 +253,19 @@ def test_no_attitude_command_beats_the_lagged_acceleration_bound():
 
 
 def _deviation(
-    v: float, speeds: np.ndarray, yaw_rates: np.ndarray, v_downs: np.ndarray, dt: float
+    v: float,
+    speeds: np.ndarray,
+    yaw_rates: np.ndarray,
+    v_downs: np.ndarray,
+    dt: float,
+    lateral: np.ndarray | float = 0.0,
 ) -> np.ndarray:
-    """Independent oracle: step a manoeuvre (speed, yaw rate, vertical speed per step) from
-    straight level flight along x at speed v; its distances from the straight path, (across,
-    up or down)."""
+    """Independent oracle: step a manoeuvre (forward speed, yaw rate, vertical speed and
+    lateral speed to the right per step) from straight level flight along x at speed v; its
+    distances from the straight path, (across, up or down)."""
     heading = np.cumsum(yaw_rates) * dt
-    north = np.cumsum(speeds * np.cos(heading)) * dt
-    east = np.cumsum(speeds * np.sin(heading)) * dt
+    north = np.cumsum(speeds * np.cos(heading) - lateral * np.sin(heading)) * dt
+    east = np.cumsum(speeds * np.sin(heading) + lateral * np.cos(heading)) * dt
     down = np.cumsum(v_downs) * dt
     straight = v * dt * np.arange(1, len(yaw_rates) + 1)
     return np.hypot(north - straight, east), np.abs(down)
@@ -301,27 +312,39 @@ def test_no_manoeuvre_inside_the_envelope_beats_the_deviation_bound(slowest):
     rng = np.random.default_rng(7)
     ones = np.ones(steps)
 
-    def flown(speeds, yaw, v_downs):
-        return _slew(speeds, v, speed_step), yaw, _slew(v_downs, 0.0, climb_step)
+    def flown(speeds, yaw, v_downs, lateral=None):
+        if lateral is None:  # forward speed alone: the whole acceleration for it
+            return _slew(speeds, v, speed_step), yaw, _slew(v_downs, 0.0, climb_step), 0.0
+        # with a side-step the velocity's change is shared between its two parts
+        shared = speed_step / math.sqrt(2.0)
+        forward, across = _slew(speeds, v, shared), _slew(lateral, 0.0, shared)
+        return forward, yaw, _slew(v_downs, 0.0, climb_step), across
 
-    hardest = flown(slowest * v * ones, bounds.yaw_rate_cmd_max * ones, -bounds.v_z_max * ones)
-    manoeuvres = [hardest, flown(v * ones, bounds.yaw_rate_cmd_max * ones, 0.0 * ones)]
-    for _ in range(60):
+    q = scenario.vpc.avoidance.edge_sidestep_speed_ratio * v  # the edge entry's side-step
+    turning, climbing = bounds.yaw_rate_cmd_max * ones, -bounds.v_z_max * ones
+    hardest = [
+        flown(slowest * v * ones, turning, climbing),
+        *(flown(slowest * v * ones, turning, climbing, side * q * ones) for side in (-1, 1)),
+    ]
+    manoeuvres = [*hardest, flown(v * ones, turning, 0.0 * ones)]
+    for k in range(80):
         manoeuvres.append(
             flown(
                 _piecewise(rng, slowest * v, v, steps),
                 _piecewise(rng, bounds.yaw_rate_cmd_min, bounds.yaw_rate_cmd_max, steps),
                 _piecewise(rng, bounds.v_z_min, bounds.v_z_max, steps),
+                None if k % 2 else _piecewise(rng, -q, q, steps),
             )
         )
-    for speeds, yaw, vz in manoeuvres:
-        horizontal, vertical = _deviation(v, speeds, yaw, vz, dt)
+    for speeds, yaw, vz, lateral in manoeuvres:
+        horizontal, vertical = _deviation(v, speeds, yaw, vz, dt, lateral)
         assert np.all(horizontal <= across + 1e-3) and np.all(vertical <= up_down + 1e-3)
     bound = deviation_bound(scenario, times)
     assert np.array_equal(bound, np.hypot(across, up_down))
     # ... and it is not loose where it matters: the hardest comes close in the first 2 s
-    horizontal, vertical = _deviation(v, *hardest, dt)
-    assert float(np.max(np.hypot(horizontal, vertical)[:400] / bound[:400])) > 0.95
+    reached = [np.hypot(*_deviation(v, *m[:3], dt, m[3])) for m in hardest]
+    assert max(float(np.max(r[:400] / bound[:400])) for r in reached) > 0.95
+    _, vertical = _deviation(v, *hardest[0][:3], dt)
     assert float(np.max(vertical[:400] / up_down[:400])) > 0.99
 
 
@@ -350,8 +373,8 @@ def test_an_escape_that_needs_its_reach_along_one_line_is_judged_on_that_line():
     """An object passing level, 0.27 m ahead of the straight path at its closest, 0.6 s
     after detection: the ball verdict (|r| + √(H² + V²) against R) calls it avoidable where
     climbing adds only √((0.27 + H)² + V²) − (0.27 + H) to the range; the split one does
-    not."""
-    close = _close_head_on()
+    not. (Without the side-step, whose reach would keep the split verdict off the sphere.)"""
+    close = _close_head_on(sidestep_ratio=0.0)
     v_rel = np.array([0.0, -1.0, 0.0])  # across, at 1 m/s
     detection = DetectionState(0.0, (0.27, 0.6, 0.0), (0.0, -1.0, 0.0), math.hypot(0.27, 0.6))
     taus = np.linspace(0.0, 1.2, 1201)
@@ -422,12 +445,13 @@ def test_the_verdict_follows_the_first_detection():
 
 
 def test_a_slow_closer_detected_at_the_sphere_is_unavoidable_before_its_closest_approach():
-    """A static object dead ahead, the aircraft at 0.2 m/s, speed held (no backing off):
-    the closest approach is 2.5 s away — over a second more than the escape time — but
-    from a detection δ outside the sphere the object comes in at 0.2 m/s while the climb
-    only starts at a_z: it is unavoidable unless √((δ − v τ + H(τ))² + V(τ)²) ≥ R at every
-    τ, H and V written out (turn (4v/ω)(1 − cos(ωτ/2)), climb ramp); δ found by bisection."""
-    held = _close_head_on(speed_ratio=1.0)
+    """A static object dead ahead, the aircraft at 0.2 m/s, speed held (no backing off, no
+    side-step): the closest approach is 2.5 s away — over a second more than the escape
+    time — but from a detection δ outside the sphere the object comes in at 0.2 m/s while
+    the climb only starts at a_z: it is unavoidable unless √((δ − v τ + H(τ))² + V(τ)²) ≥ R
+    at every τ, H and V written out (turn (4v/ω)(1 − cos(ωτ/2)), climb ramp); δ found by
+    bisection."""
+    held = _close_head_on(speed_ratio=1.0, sidestep_ratio=0.0)
     v, omega = 0.2, held.vpc.bounds.yaw_rate_cmd_max
     _, a_z = acceleration_limits(held)
     tau = np.linspace(0.0, 1.0, 100_001)

@@ -340,16 +340,18 @@ def deviation_bounds(
     """Upper bounds (m) on how far the aircraft can be from its straight path ``seconds``
     after it starts to manoeuvre from straight, level cruise inside the avoider's envelope,
     (horizontally, vertically): speed between r·v and v (r = ``edge_escape_speed_ratio``:
-    −1 backs off), heading turned at most ω_max (the yaw-rate bound), vertical speed at
-    most max |v_z|, the vertical acceleration a_z of :func:`acceleration_limits` and the
-    horizontal one of :func:`horizontal_acceleration_bound` (which the attitude's lag holds
-    back at first), from roll and pitch at most ``initial_tilt_rad`` (default
-    :func:`cruise_tilt_bound`).
+    −1 backs off), a side-step across the nose at up to q·v (q =
+    ``edge_sidestep_speed_ratio``), heading turned at most ω_max (the yaw-rate bound),
+    vertical speed at most max |v_z|, the vertical acceleration a_z of
+    :func:`acceleration_limits` and the horizontal one of
+    :func:`horizontal_acceleration_bound` (which the attitude's lag holds back at first),
+    from roll and pitch at most ``initial_tilt_rad`` (default :func:`cruise_tilt_bound`).
 
-    The velocity's difference from the straight flight's, u·e(ψ) − v·e(0), is at most
-    (v − u) + v·|e(ψ) − e(0)| ≤ (1 − r)·v + 2v·sin(min(ω_max s, π)/2), at most 2v, and at
-    most ∫₀ˢ a_h; vertically at most min(a_z·s, max |v_z|). Each integrated over time (right
-    Riemann sums: the integrands never decrease, so the sums are upper bounds)."""
+    The velocity's difference from the straight flight's, u·e(ψ) + l·e(ψ + π/2) − v·e(0),
+    is at most (v − u) + |l| + v·|e(ψ) − e(0)| ≤ (1 − r + q)·v + 2v·sin(min(ω_max s, π)/2),
+    at most the largest speed plus v, (√(max(1, r²) + q²) + 1)·v, and at most ∫₀ˢ a_h;
+    vertically at most min(a_z·s, max |v_z|). Each integrated over time (right Riemann
+    sums: the integrands never decrease, so the sums are upper bounds)."""
     times = np.atleast_1d(np.asarray(seconds, dtype=float))
     horizon = float(np.max(times, initial=0.0))
     if horizon <= 0.0:
@@ -359,6 +361,8 @@ def deviation_bounds(
     bounds, avoidance = scenario.vpc.bounds, scenario.vpc.avoidance
     v = scenario.aircraft.forward_speed_mps
     slowest = avoidance.edge_escape_speed_ratio if avoidance.edge_escape_altitude_m > 0 else 1.0
+    sidestep = avoidance.edge_sidestep_speed_ratio if avoidance.edge_sidestep_s > 0 else 0.0
+    fastest = v * (math.hypot(max(1.0, abs(slowest)), sidestep) + 1.0)
     omega = max(abs(bounds.yaw_rate_cmd_min), abs(bounds.yaw_rate_cmd_max))
     v_z = max(abs(bounds.v_z_min), abs(bounds.v_z_max))
     _, a_z = acceleration_limits(scenario)
@@ -366,7 +370,11 @@ def deviation_bounds(
     speed_change = np.cumsum(horizontal_acceleration_bound(scenario, s, initial_tilt_rad))
     turned = 2.0 * v * np.sin(np.minimum(omega * s, math.pi) / 2.0)
     horizontal_speed = np.minimum.reduce(
-        [speed_change * _BOUND_STEP_S, np.full_like(s, 2.0 * v), (1.0 - slowest) * v + turned]
+        [
+            speed_change * _BOUND_STEP_S,
+            np.full_like(s, fastest),
+            (1.0 - slowest + sidestep) * v + turned,
+        ]
     )
     vertical_speed = np.minimum(a_z * s, v_z)
     horizontal = np.concatenate(([0.0], np.cumsum(horizontal_speed) * _BOUND_STEP_S))
