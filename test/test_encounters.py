@@ -121,9 +121,18 @@ def test_time_to_sphere_matches_stepping_the_straight_lines(name):
 G = 9.81  # the model default
 
 
+def _forward_camera(scenario):
+    """``scenario`` seen by a 90° forward camera: a view limited in azimuth, whose edge
+    entries the avoider side-steps from."""
+    return dataclasses.replace(
+        scenario, sensor=dataclasses.replace(scenario.sensor, mode="camera")
+    )
+
+
 def _close_head_on(speed_ratio: float = -1.0, sidestep_ratio: float = 1.5):
     """An object 0.6 m ahead closing at 0.8 m/s; the aircraft level at 0.2 m/s along x,
-    backing off at ``speed_ratio`` and side-stepping at ``sidestep_ratio`` × cruise speed."""
+    backing off at ``speed_ratio`` and (seen by the virtual point) never side-stepping —
+    with ``_forward_camera`` at ``sidestep_ratio`` × cruise speed."""
     scenario, _ = draw_encounter(MODEL, "head_on", 3)
     return dataclasses.replace(
         scenario,
@@ -185,7 +194,7 @@ def test_the_acceleration_limits_written_out():
 def test_an_object_detected_at_the_sphere_closing_fast_is_unavoidable():
     _, params = draw_encounter(MODEL, "head_on", 3)
     assert not params["unavoidable"]  # the model's encounters leave 10–20 s
-    close = _close_head_on()
+    close = _forward_camera(_close_head_on())
     # reaches the sphere in 0.1 m / 0.8 m/s = 0.125 s; escaping needs 0.5 m off the
     # straight path: backing off (the edge escape's −1 × cruise speed) and side-stepping
     # (1.5 × cruise speed), at most |(−v, 1.5v)| + v away from the straight path, with the
@@ -296,6 +305,7 @@ def test_no_manoeuvre_inside_the_envelope_beats_the_deviation_bound(slowest):
     from a cruise tilt), random yaw rates inside the bounds, and the hardest ones, each
     checked all along; the hardest meets the bound."""
     scenario, _ = draw_encounter(MODEL, "head_on", 0)
+    scenario = _forward_camera(scenario)  # (the side-step is flown with a limited view)
     avoidance = dataclasses.replace(scenario.vpc.avoidance, edge_escape_speed_ratio=slowest)
     scenario = dataclasses.replace(
         scenario, vpc=dataclasses.replace(scenario.vpc, avoidance=avoidance)
@@ -346,6 +356,27 @@ def test_no_manoeuvre_inside_the_envelope_beats_the_deviation_bound(slowest):
     assert max(float(np.max(r[:400] / bound[:400])) for r in reached) > 0.95
     _, vertical = _deviation(v, *hardest[0][:3], dt)
     assert float(np.max(vertical[:400] / up_down[:400])) > 0.99
+
+
+def test_the_side_step_widens_the_reach_only_where_it_is_flown():
+    """The side-step is an edge entry's: the bound counts it with a forward camera (up to
+    (√(1 + 1.5²) + 1)·v = 0.56 m/s against 2v = 0.4 m/s off the straight path once the
+    acceleration has got there), not for the virtual point, nor with the side-step off."""
+    scenario, _ = draw_encounter(MODEL, "head_on", 0)
+    times = np.linspace(0.05, 3.0, 60)
+    virtual, _ = deviation_bounds(scenario, times)
+    camera = _forward_camera(scenario)
+    stepping, _ = deviation_bounds(camera, times)
+    no_step = dataclasses.replace(
+        camera,
+        vpc=dataclasses.replace(
+            camera.vpc, avoidance=dataclasses.replace(camera.vpc.avoidance, edge_sidestep_s=0.0)
+        ),
+    )
+    assert np.array_equal(deviation_bounds(no_step, times)[0], virtual)
+    assert np.all(stepping >= virtual)
+    gained = np.diff(stepping - virtual)[-20:] / np.diff(times)[-20:]  # the speeds' difference
+    assert gained == pytest.approx(0.2 * (math.hypot(1.0, 1.5) + 1.0) - 0.4, abs=1e-3)
 
 
 def test_the_farthest_reachable_range_is_the_cylinders_farthest_point():

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from spherical_vpc_ros.core.coverage import limited_coverage
 from spherical_vpc_ros.core.errors import ConfigError
 from spherical_vpc_ros.sim.plant import PlantParameters
 from spherical_vpc_ros.sim.scenario import (
@@ -32,7 +33,7 @@ from spherical_vpc_ros.sim.scenario import (
     frames_to_confirm,
     scenario_from_dict,
 )
-from spherical_vpc_ros.sim.sensors import camera_from_spec
+from spherical_vpc_ros.sim.sensors import avoider_settings, camera_from_spec
 
 Range = tuple[float, float]
 
@@ -334,6 +335,15 @@ def horizontal_acceleration_bound(
     return _horizontal_acceleration(scenario, tilt)
 
 
+def _side_steps(scenario: Scenario) -> bool:
+    """Can the avoider side-step (an edge entry's, ``edge_sidestep_speed_ratio``)? Only an
+    object come in at the edge of a view limited in azimuth (a forward camera's) is."""
+    avoidance = avoider_settings(scenario).avoidance
+    if avoidance.edge_sidestep_s <= 0.0:
+        return False
+    return any(not box.full_circle for box in limited_coverage(avoidance.coverage))
+
+
 def deviation_bounds(
     scenario: Scenario, seconds: float | np.ndarray, *, initial_tilt_rad: float | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -341,9 +351,9 @@ def deviation_bounds(
     after it starts to manoeuvre from straight, level cruise inside the avoider's envelope,
     (horizontally, vertically): speed between r·v and v (r = ``edge_escape_speed_ratio``:
     −1 backs off), a side-step across the nose at up to q·v (q =
-    ``edge_sidestep_speed_ratio``), heading turned at most ω_max (the yaw-rate bound),
-    vertical speed at most max |v_z|, the vertical acceleration a_z of
-    :func:`acceleration_limits` and the horizontal one of
+    ``edge_sidestep_speed_ratio`` with a view limited in azimuth, else 0), heading turned
+    at most ω_max (the yaw-rate bound), vertical speed at most max |v_z|, the vertical
+    acceleration a_z of :func:`acceleration_limits` and the horizontal one of
     :func:`horizontal_acceleration_bound` (which the attitude's lag holds back at first),
     from roll and pitch at most ``initial_tilt_rad`` (default :func:`cruise_tilt_bound`).
 
@@ -361,7 +371,7 @@ def deviation_bounds(
     bounds, avoidance = scenario.vpc.bounds, scenario.vpc.avoidance
     v = scenario.aircraft.forward_speed_mps
     slowest = avoidance.edge_escape_speed_ratio if avoidance.edge_escape_altitude_m > 0 else 1.0
-    sidestep = avoidance.edge_sidestep_speed_ratio if avoidance.edge_sidestep_s > 0 else 0.0
+    sidestep = avoidance.edge_sidestep_speed_ratio if _side_steps(scenario) else 0.0
     fastest = v * (math.hypot(max(1.0, abs(slowest)), sidestep) + 1.0)
     omega = max(abs(bounds.yaw_rate_cmd_min), abs(bounds.yaw_rate_cmd_max))
     v_z = max(abs(bounds.v_z_min), abs(bounds.v_z_max))
