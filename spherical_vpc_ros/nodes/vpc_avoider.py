@@ -368,9 +368,8 @@ class VpcAvoiderNode(ManagedCommandNode):
             else:  # stop: silence, so that the autopilot's offboard-loss failsafe acts
                 self._publish_mode("stopped_no_state")
             return
-        self._publish_step_provenance(now_ns, self._state_stamp_ns)
         output = self.avoider.step(replace(state, time_s=now), self._feature)
-        self._publish(output, state)
+        self._publish(output, state, now_ns)
 
     def _publish_step_provenance(self, now_ns: int, state_stamp_ns: int) -> None:
         feature_ns = self._feature_stamp_ns if self._feature is not None else -1
@@ -420,7 +419,7 @@ class VpcAvoiderNode(ManagedCommandNode):
             self._mode.publish(String(data=mode))
             self._last_mode = mode
 
-    def _publish(self, out: AvoiderOutput, state: AircraftState) -> None:
+    def _publish(self, out: AvoiderOutput, state: AircraftState, now_ns: int) -> None:
         self._publish_command(
             out.time_s,
             out.thrust_n,
@@ -430,6 +429,9 @@ class VpcAvoiderNode(ManagedCommandNode):
             out.v_down_ref,
             yaw=state.yaw,
         )
+        # the step's provenance after its command (off the image-to-command path; replay
+        # pairs the two by step time, not by order)
+        self._publish_step_provenance(now_ns, self._state_stamp_ns)
         self._cost.publish(Float64(data=float(out.cost)))
         if out.solve is not None:
             self._solve_time.publish(Float64(data=out.solve.solve_time_s * 1e3))
