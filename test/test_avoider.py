@@ -538,11 +538,12 @@ def test_a_feature_drifting_out_of_view_is_let_pass_not_chased():
         out = avoider.step(_state(t), _feature(t, 75.0, float(gamma)))
         t += 0.04
     assert math.degrees(out.reference[4]) == pytest.approx(44.0)  # s* follows it out
-    # Lost there, at the edge of the view: keep flying on, do not hover next to it.
+    # Lost there, at the edge of the view: keep flying on, do not hover next to it — at
+    # lost_edge_speed_ratio (2) × the cruise speed: it may still be closing, out of sight.
     lost = [avoider.step(_state(t + 0.04 * k), None) for k in range(1, 20)]
     hold = [o for o in lost if o.mode is Mode.HOLD]
     assert any("lost_at_view_edge" in o.events for o in lost)
-    assert hold and all(o.forward_speed_ref == pytest.approx(0.2) for o in hold)
+    assert hold and all(o.forward_speed_ref == pytest.approx(0.4) for o in hold)
     # ... turning away from it (left: it was on the right) to put it at 110°
     assert all(o.yaw_rate_cmd < -0.1 for o in hold[:5])
 
@@ -772,7 +773,7 @@ def test_a_constant_bearing_inside_a_forward_view_gives_the_view_up():
         t += 0.04
     lost = [avoider.step(_state(t + 0.04 * k), None) for k in range(1, 20)]
     assert any("lost_at_view_edge" in o.events for o in lost)
-    assert all(o.forward_speed_ref == pytest.approx(0.2) for o in lost if o.mode is Mode.HOLD)
+    assert all(o.forward_speed_ref == pytest.approx(0.4) for o in lost if o.mode is Mode.HOLD)
     # A static object's line of sight turns in the world: the view is kept.
     turning = _forward_view_avoider(engage_window_s=0.4)
     kept = [e for _, e in _avoid_with_world_bearing(turning, 0.1, 6.0, gamma_deg=-15.0)]
@@ -1279,8 +1280,9 @@ def test_the_vpc_starts_from_the_compensators_yaw_rate_only_when_compensating(
         ((80.0, 20.0, 80.0, 44.0), {}, 1.0),  # out at the side: fly on at the altitude
         ((100.0, 10.0, 116.0, 10.0), {"lost_edge_escape_altitude_m": 0.0}, 1.0),  # off
         ((80.0, 10.0, 64.0, 10.0), {"max_altitude_m": 1.3}, 1.3),  # the band's ceiling
+        ((80.0, 20.0, 80.0, 44.0), {"lost_edge_speed_ratio": 1.0}, 1.0),  # at cruise speed
     ],
-    ids=["top", "bottom", "side", "off", "ceiling"],
+    ids=["top", "bottom", "side", "off", "ceiling", "side-cruise-speed"],
 )
 def test_an_object_lost_over_the_top_or_bottom_edge_is_left_vertically(
     path_deg, overrides, held_altitude_m
@@ -1300,9 +1302,12 @@ def test_an_object_lost_over_the_top_or_bottom_edge_is_left_vertically(
     assert any("lost_at_view_edge" in o.events for o in lost)
     assert avoider.mode is Mode.HOLD and avoider._hold_target is not None
     assert -avoider._hold_target.down == pytest.approx(held_altitude_m)
-    # over the top or bottom: on the present heading (0); at the side: turned away
+    # over the top or bottom: on the present heading (0) at cruise speed; at the side:
+    # turned away, at lost_edge_speed_ratio × cruise speed
     over_an_edge = path_deg[1] == path_deg[3]
     assert (avoider._hold_target.yaw == pytest.approx(0.0)) is over_an_edge
+    ratio = 1.0 if over_an_edge else overrides.get("lost_edge_speed_ratio", 2.0)
+    assert avoider._hold_target.forward_speed == pytest.approx(0.2 * ratio)
 
 
 @pytest.mark.parametrize(

@@ -88,6 +88,11 @@ def test_a_forward_camera_keeps_the_object_in_view_while_avoiding_and_resumes():
         # was resumed; the return look at 60° (not 30°) finds it again:
         ("forward_camera", "oblique", 1003088),  # 1.5×, was 0.46 m
         ("forward_camera", "climbing", 1002699),  # 2.6×, was 0.49 m
+        # Climbing faster than the aircraft, first seen in a side corner 1.4 and 0.7 s
+        # before the sphere, lost at the side edge a second later and still closing: HOLD
+        # flies on past it at twice the cruise speed (lost_edge_speed_ratio):
+        ("forward_camera", "climbing", 2003262),  # 2.3×, was 0.21 m
+        ("forward_camera", "climbing", 2003310),  # 1.3×, was 0.34 m
         ("fisheye_rig", "crossing_left", 3),
         ("fisheye_rig", "overtaking", 5),
         ("fisheye_rig", "overtaking", 136),  # 1.3×, J_OPT ≤ ε stop while closing: 0.47 m

@@ -196,13 +196,14 @@ def test_an_object_detected_at_the_sphere_closing_fast_is_unavoidable():
     assert not params["unavoidable"]  # the model's encounters leave 10–20 s
     close = _forward_camera(_close_head_on())
     # reaches the sphere in 0.1 m / 0.8 m/s = 0.125 s; escaping needs 0.5 m off the
-    # straight path: backing off (the edge escape's −1 × cruise speed) and side-stepping
-    # (1.5 × cruise speed), at most |(−v, 1.5v)| + v away from the straight path, with the
-    # tilt lagging its command, and climbing at once at a_z
+    # straight path: at most the fastest flight on (2 × cruise speed, past an object lost
+    # at a side edge) with the side-step (1.5 × cruise speed) plus v, |(2v, 1.5v)| + v,
+    # away from the straight path, with the tilt lagging its command, and climbing at
+    # once at a_z
     _, a_z = acceleration_limits(close)
     tilt0 = cruise_tilt_bound(close)
     t = np.linspace(0.01, 2.0, 200)
-    away = 0.2 * (math.hypot(1.0, 1.5) + 1.0)
+    away = 0.2 * (math.hypot(2.0, 1.5) + 1.0)
     written = np.hypot(_lagged_horizontal(close, away, t, tilt0), _ramp(0.4, a_z, t))
     bound = deviation_bound(close, t)
     assert np.all(bound >= written - 1e-6) and np.all(bound <= written + 2e-3)
@@ -218,7 +219,11 @@ def test_an_object_detected_at_the_sphere_closing_fast_is_unavoidable():
     # speed held, no side-step: only turning moves it sideways; climbing alone takes
     # 0.5/v_z + v_z/(2 a_z)
     assert 0.5 / math.hypot(0.2, 0.4) < escape_time(held, 0.0) < 0.5 / 0.4 + 0.4 / (2 * a_z)
-    assert is_unavoidable(close, straight_detection_state(close, close.sensor.delay_s))
+    # ... so that, seen by the virtual point (neither side-step nor faster flight on), it
+    # is unavoidable; with a forward camera's manoeuvres its 0.75 s just suffice (by the bound)
+    virtual = _close_head_on()
+    assert is_unavoidable(virtual, straight_detection_state(virtual, virtual.sensor.delay_s))
+    assert not is_unavoidable(close, straight_detection_state(close, close.sensor.delay_s))
 
 
 def _plant_speed_changes(scenario, commands, tilt0: float, dt: float = 0.002) -> np.ndarray:
@@ -331,16 +336,18 @@ def test_no_manoeuvre_inside_the_envelope_beats_the_deviation_bound(slowest):
         return forward, yaw, _slew(v_downs, 0.0, climb_step), across
 
     q = scenario.vpc.avoidance.edge_sidestep_speed_ratio * v  # the edge entry's side-step
+    fastest = scenario.vpc.avoidance.lost_edge_speed_ratio * v  # flying on past a loss
     turning, climbing = bounds.yaw_rate_cmd_max * ones, -bounds.v_z_max * ones
     hardest = [
         flown(slowest * v * ones, turning, climbing),
         *(flown(slowest * v * ones, turning, climbing, side * q * ones) for side in (-1, 1)),
+        *(flown(fastest * ones, turning, climbing, side * q * ones) for side in (-1, 1)),
     ]
     manoeuvres = [*hardest, flown(v * ones, turning, 0.0 * ones)]
     for k in range(80):
         manoeuvres.append(
             flown(
-                _piecewise(rng, slowest * v, v, steps),
+                _piecewise(rng, slowest * v, fastest, steps),
                 _piecewise(rng, bounds.yaw_rate_cmd_min, bounds.yaw_rate_cmd_max, steps),
                 _piecewise(rng, bounds.v_z_min, bounds.v_z_max, steps),
                 None if k % 2 else _piecewise(rng, -q, q, steps),
@@ -358,25 +365,32 @@ def test_no_manoeuvre_inside_the_envelope_beats_the_deviation_bound(slowest):
     assert float(np.max(vertical[:400] / up_down[:400])) > 0.99
 
 
-def test_the_side_step_widens_the_reach_only_where_it_is_flown():
-    """The side-step is an edge entry's: the bound counts it with a forward camera (up to
-    (√(1 + 1.5²) + 1)·v = 0.56 m/s against 2v = 0.4 m/s off the straight path once the
-    acceleration has got there), not for the virtual point, nor with the side-step off."""
+@pytest.mark.parametrize(
+    ("overrides", "fastest"),
+    [
+        ({}, math.hypot(2.0, 1.5)),  # flown on at 2v with the side-step's 1.5v across
+        ({"edge_sidestep_s": 0.0}, 2.0),  # no side-step
+        ({"lost_edge_speed_ratio": 1.0}, math.hypot(1.0, 1.5)),  # flown on at cruise speed
+        ({"edge_sidestep_s": 0.0, "lost_edge_speed_ratio": 1.0}, 1.0),  # as the virtual point
+    ],
+)
+def test_the_forward_cameras_manoeuvres_widen_the_reach_only_where_they_are_flown(
+    overrides, fastest
+):
+    """The side-step (an edge entry's) and the faster flight on (past an object lost at a
+    side edge) are flown with a view limited in azimuth only: with a forward camera the
+    bound's horizontal speed is, once the acceleration has got there, the fastest velocity
+    plus v (``fastest`` × v + v) against the virtual point's 2v."""
     scenario, _ = draw_encounter(MODEL, "head_on", 0)
     times = np.linspace(0.05, 3.0, 60)
     virtual, _ = deviation_bounds(scenario, times)
     camera = _forward_camera(scenario)
-    stepping, _ = deviation_bounds(camera, times)
-    no_step = dataclasses.replace(
-        camera,
-        vpc=dataclasses.replace(
-            camera.vpc, avoidance=dataclasses.replace(camera.vpc.avoidance, edge_sidestep_s=0.0)
-        ),
-    )
-    assert np.array_equal(deviation_bounds(no_step, times)[0], virtual)
-    assert np.all(stepping >= virtual)
-    gained = np.diff(stepping - virtual)[-20:] / np.diff(times)[-20:]  # the speeds' difference
-    assert gained == pytest.approx(0.2 * (math.hypot(1.0, 1.5) + 1.0) - 0.4, abs=1e-3)
+    avoidance = dataclasses.replace(camera.vpc.avoidance, **overrides)
+    camera = dataclasses.replace(camera, vpc=dataclasses.replace(camera.vpc, avoidance=avoidance))
+    widened, _ = deviation_bounds(camera, times)
+    assert np.all(widened >= virtual)
+    gained = np.diff(widened - virtual)[-20:] / np.diff(times)[-20:]  # the speeds' difference
+    assert gained == pytest.approx(0.2 * (fastest + 1.0) - 0.4, abs=1e-3)
 
 
 def test_the_farthest_reachable_range_is_the_cylinders_farthest_point():

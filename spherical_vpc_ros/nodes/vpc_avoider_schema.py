@@ -225,6 +225,13 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         0.0,
         10.0,
     ),
+    "avoidance.lost_edge_speed_ratio": (
+        "",
+        "an object lost at a side (azimuth) edge of a limited view: HOLD flies on past it at "
+        "this × model.forward_speed_mps",
+        1.0,
+        3.0,
+    ),
     "avoidance.side_escape_bearing": (
         "rad",
         "side escape: an object first seen at least this far off the nose where the view "

@@ -335,12 +335,11 @@ def horizontal_acceleration_bound(
     return _horizontal_acceleration(scenario, tilt)
 
 
-def _side_steps(scenario: Scenario) -> bool:
-    """Can the avoider side-step (an edge entry's, ``edge_sidestep_speed_ratio``)? Only an
-    object come in at the edge of a view limited in azimuth (a forward camera's) is."""
+def _limited_in_azimuth(scenario: Scenario) -> bool:
+    """Does the avoider fly with a view limited in azimuth (a forward camera's)? Only then
+    does it side-step from an edge entry (``edge_sidestep_speed_ratio``) and fly on faster
+    past an object lost at a side edge (``lost_edge_speed_ratio``)."""
     avoidance = avoider_settings(scenario).avoidance
-    if avoidance.edge_sidestep_s <= 0.0:
-        return False
     return any(not box.full_circle for box in limited_coverage(avoidance.coverage))
 
 
@@ -349,17 +348,19 @@ def deviation_bounds(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Upper bounds (m) on how far the aircraft can be from its straight path ``seconds``
     after it starts to manoeuvre from straight, level cruise inside the avoider's envelope,
-    (horizontally, vertically): speed between r·v and v (r = ``edge_escape_speed_ratio``:
-    −1 backs off), a side-step across the nose at up to q·v (q =
-    ``edge_sidestep_speed_ratio`` with a view limited in azimuth, else 0), heading turned
-    at most ω_max (the yaw-rate bound), vertical speed at most max |v_z|, the vertical
-    acceleration a_z of :func:`acceleration_limits` and the horizontal one of
+    (horizontally, vertically): speed between r·v and k·v (r = ``edge_escape_speed_ratio``:
+    −1 backs off; k = ``lost_edge_speed_ratio`` with a view limited in azimuth, else 1), a
+    side-step across the nose at up to q·v (q = ``edge_sidestep_speed_ratio`` with a view
+    limited in azimuth, else 0), heading turned at most ω_max (the yaw-rate bound),
+    vertical speed at most max |v_z|, the vertical acceleration a_z of
+    :func:`acceleration_limits` and the horizontal one of
     :func:`horizontal_acceleration_bound` (which the attitude's lag holds back at first),
     from roll and pitch at most ``initial_tilt_rad`` (default :func:`cruise_tilt_bound`).
 
     The velocity's difference from the straight flight's, u·e(ψ) + l·e(ψ + π/2) − v·e(0),
-    is at most (v − u) + |l| + v·|e(ψ) − e(0)| ≤ (1 − r + q)·v + 2v·sin(min(ω_max s, π)/2),
-    at most the largest speed plus v, (√(max(1, r²) + q²) + 1)·v, and at most ∫₀ˢ a_h;
+    is at most |u − v| + |l| + v·|e(ψ) − e(0)| ≤ (max(1 − r, k − 1) + q)·v +
+    2v·sin(min(ω_max s, π)/2), at most the largest speed plus v, (√(max(1, r², k²) + q²) +
+    1)·v, and at most ∫₀ˢ a_h;
     vertically at most min(a_z·s, max |v_z|). Each integrated over time (right Riemann
     sums: the integrands never decrease, so the sums are upper bounds)."""
     times = np.atleast_1d(np.asarray(seconds, dtype=float))
@@ -371,8 +372,12 @@ def deviation_bounds(
     bounds, avoidance = scenario.vpc.bounds, scenario.vpc.avoidance
     v = scenario.aircraft.forward_speed_mps
     slowest = avoidance.edge_escape_speed_ratio if avoidance.edge_escape_altitude_m > 0 else 1.0
-    sidestep = avoidance.edge_sidestep_speed_ratio if _side_steps(scenario) else 0.0
-    fastest = v * (math.hypot(max(1.0, abs(slowest)), sidestep) + 1.0)
+    limited = _limited_in_azimuth(scenario)
+    sidestep = avoidance.edge_sidestep_speed_ratio if limited else 0.0
+    if avoidance.edge_sidestep_s <= 0.0:
+        sidestep = 0.0
+    quickest = avoidance.lost_edge_speed_ratio if limited else 1.0
+    fastest = v * (math.hypot(max(1.0, abs(slowest), quickest), sidestep) + 1.0)
     omega = max(abs(bounds.yaw_rate_cmd_min), abs(bounds.yaw_rate_cmd_max))
     v_z = max(abs(bounds.v_z_min), abs(bounds.v_z_max))
     _, a_z = acceleration_limits(scenario)
@@ -383,7 +388,7 @@ def deviation_bounds(
         [
             speed_change * _BOUND_STEP_S,
             np.full_like(s, fastest),
-            (1.0 - slowest + sidestep) * v + turned,
+            (max(1.0 - slowest, quickest - 1.0) + sidestep) * v + turned,
         ]
     )
     vertical_speed = np.minimum(a_z * s, v_z)

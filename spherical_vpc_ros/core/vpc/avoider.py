@@ -731,16 +731,19 @@ class VpcAvoider:
         """What HOLD flies. A feature lost inside the view (missed detections): stop, hold
         the heading at detection and the altitude held before (the paper's hover). One lost
         at the side edge of a limited view has left it — an object passing beside or behind:
-        keep flying at the present altitude, on a heading away from where it was last seen;
+        keep flying at the present altitude, on a heading away from where it was last seen,
+        at ``lost_edge_speed_ratio`` × cruise speed (it may still be closing, out of sight);
         one lost over its top or bottom edge: the present heading, further from it
         vertically (``lost_edge_escape_altitude_m``)."""
         # (A view given up still tells where the object left it.)
         view, last = self._view or self._abandoned_view, self._predicted
         if view is not None and last is not None and view.depth(*last) < VIEW_EDGE:
             events.append("lost_at_view_edge")
-            speed = self.settings.model.forward_speed_mps
+            a, m = self.settings.avoidance, self.settings.model
+            speed = a.lost_edge_speed_ratio * m.forward_speed_mps  # (at a side edge)
             down, heading = self._flown_on_down(state), self._away_heading(state)
             if view.azimuth_edge_side(*last) == 0:  # over the top or bottom edge
+                speed = m.forward_speed_mps
                 # Above or below: away from it vertically, on the present heading — a turn
                 # away from its bearing, which near the zenith or nadir says little of where
                 # it goes, flew with one crossing overhead (docs/simulation.md).

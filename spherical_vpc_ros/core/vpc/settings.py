@@ -240,6 +240,11 @@ class AvoidanceSettings:
     # then flies this much further from it vertically than the altitude it would fly on at
     # (inside the altitude band). 0: off.
     lost_edge_escape_altitude_m: float = 0.6
+    # An object lost at a side (azimuth) edge of a limited view is passing beside or behind,
+    # out of sight, and may still be closing (a climber or crosser faster than the
+    # aircraft): HOLD flies on past it, away from its last bearing, at this multiple of
+    # model.forward_speed_mps (1: the cruise speed).
+    lost_edge_speed_ratio: float = 2.0
     # An object first seen at least side_escape_bearing off the nose (|γ₀|) where the view
     # is not limited in azimuth (the virtual point, a rig seeing every azimuth) is escaped
     # vertically from its engagement on, as an edge entry is (edge_escape_altitude_m, away
@@ -411,6 +416,12 @@ class AvoidanceSettings:
             "avoidance.lost_edge_escape_altitude_m",
             "≥ 0 m",
             self.lost_edge_escape_altitude_m,
+        )
+        _require(
+            1.0 <= self.lost_edge_speed_ratio <= 3.0,
+            "avoidance.lost_edge_speed_ratio",
+            "[1, 3] (a multiple of the cruise speed)",
+            self.lost_edge_speed_ratio,
         )
         from spherical_vpc_ros.core.coverage import boxes_from_flat  # (imports the camera)
 
