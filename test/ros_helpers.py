@@ -93,7 +93,15 @@ def set_parameters(node, target: str, parameters: list) -> list:
 
     client = node.create_client(SetParameters, f"/{target}/set_parameters")
     assert client.wait_for_service(timeout_sec=20)
-    future = client.call_async(SetParameters.Request(parameters=parameters))
-    spin_until(node, future.done, 20)
+    # The service can be discovered before the client's response reader is matched, and a
+    # response sent then is lost (seen once in a loaded run): ask again — setting the same
+    # parameters twice gives the same results.
+    for _ in range(3):
+        future = client.call_async(SetParameters.Request(parameters=parameters))
+        spin_until(node, future.done, 10)
+        if future.done():
+            break
+        client.remove_pending_request(future)
     node.destroy_client(client)
+    assert future.done(), f"/{target}/set_parameters did not answer in 3 × 10 s"
     return future.result().results

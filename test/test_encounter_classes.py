@@ -77,9 +77,19 @@ def test_an_overtaker_first_seen_at_the_sphere_is_kept_by_a_climb_from_its_first
 
 # One forward camera (90°): a slower crosser seen at the side from the start is turned away
 # from and lost at the view's edge; it is still crossing the old course when the aircraft
-# returns to it, out of view. The return look (the old heading + 30° towards the object's
-# side for 2 s) finds it again and engages.
+# returns to it, out of view. The return look (the old heading + 60° towards the object's
+# side for 2 s) finds it again and engages. (HOLD now flies on past it at twice the cruise
+# speed, lost_edge_speed_ratio, which alone keeps these two at 1.37 m; the look is tested
+# where it was needed, flying on at the cruise speed.)
 FORWARD = dataclasses.replace(MODEL, sensor_modes=("forward_camera",))
+
+
+def _with_avoidance(scenario, **overrides):
+    vpc = scenario.vpc
+    return dataclasses.replace(
+        scenario,
+        vpc=dataclasses.replace(vpc, avoidance=dataclasses.replace(vpc.avoidance, **overrides)),
+    )
 
 
 @pytest.mark.parametrize("seed", [4722, 6322])
@@ -91,6 +101,8 @@ def test_a_slower_crosser_lost_at_the_view_edge_is_looked_for_before_the_return(
     assert "lost_at_view_edge" in names and "return_look" in names
     assert not result.metrics["violated_safety"], f"min {result.metrics['min_range_m']:.3f} m"
     assert result.metrics["min_range_m"] > 1.0
-    avoidance = dataclasses.replace(scenario.vpc.avoidance, return_look_angle=0.0)
-    off = dataclasses.replace(scenario, vpc=dataclasses.replace(scenario.vpc, avoidance=avoidance))
+    at_cruise_speed = _with_avoidance(scenario, lost_edge_speed_ratio=1.0)
+    kept = run_scenario(at_cruise_speed).metrics
+    assert not kept["violated_safety"] and kept["min_range_m"] > 1.0
+    off = _with_avoidance(at_cruise_speed, return_look_angle=0.0)
     assert run_scenario(off).metrics["violated_safety"]  # met blind on the old course
