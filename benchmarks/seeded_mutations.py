@@ -78,8 +78,9 @@ MUTATIONS = [
     Mutation(
         "resume_flies_on_towards_the_object",
         f"{PKG}/core/vpc/avoider.py",
-        "                self._away_heading(state),\n",
-        "                state.yaw,\n",
+        "                self._away_heading(state), self._flown_on_down(state), "
+        "self.hold.forward_speed",
+        "                state.yaw, self._flown_on_down(state), self.hold.forward_speed",
         ("test/test_avoider.py",),
     ),
     Mutation(
@@ -814,27 +815,6 @@ MUTATIONS = [
         f"{PKG}/core/vpc/avoider.py",
         "            speed = a.lost_edge_speed_ratio * m.forward_speed_mps  # (at a side edge)",
         "            speed = m.forward_speed_mps  # (at a side edge)",
-        COVERAGE_TESTS,
-    ),
-    Mutation(
-        "resume_after_a_limited_view_stop_at_cruise_speed",
-        f"{PKG}/core/vpc/avoider.py",
-        "        faster = limited and event not in LOOK_STOPS",
-        "        faster = False",
-        COVERAGE_TESTS,
-    ),
-    Mutation(
-        "resume_at_the_faster_speed_under_every_view",
-        f"{PKG}/core/vpc/avoider.py",
-        "        faster = limited and event not in LOOK_STOPS",
-        "        faster = event not in LOOK_STOPS",
-        COVERAGE_TESTS,
-    ),
-    Mutation(
-        "resume_at_the_faster_speed_after_a_loss_at_the_edge",
-        f"{PKG}/core/vpc/avoider.py",
-        "        faster = limited and event not in LOOK_STOPS",
-        "        faster = limited",
         COVERAGE_TESTS,
     ),
     Mutation(

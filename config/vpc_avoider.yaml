@@ -74,7 +74,7 @@ vpc_avoider:
       edge_sidestep_s: 1.0
       # an object lost over the top or bottom edge of a limited view: HOLD flies this much further from it vertically than the altitude it would fly on at; 0 = off [m] (range 0 … 10)
       lost_edge_escape_altitude_m: 0.6
-      # an object lost at a side (azimuth) edge of a limited view: HOLD flies on past it at this × model.forward_speed_mps; so does RESUME after a stop that last saw it in view (range 1 … 3)
+      # an object lost at a side (azimuth) edge of a limited view: HOLD flies on past it at this × model.forward_speed_mps (range 1 … 3)
       lost_edge_speed_ratio: 2.0
       # side escape: an object first seen at least this far off the nose where the view sees every azimuth is escaped vertically from its engagement on (as the edge escape) and, unless its line of sight already turns aft, backed off from while forward of the beam; π = off [rad] (range 0 … 3.14159)
       side_escape_bearing: 0.34906585

@@ -693,9 +693,8 @@ def test_after_a_stop_in_a_limited_view_resume_flies_on_before_turning_back(
     """A stop with a forward camera (its view kept or given up): the object may still be
     ahead and closing, so RESUME holds the altitude of the stop until re-armed, on the
     heading that puts the object's last bearing at |γ_ref| = 110°, turning away from it
-    (flying on with it at γ passes it at only r·sin γ), at lost_edge_speed_ratio × the
-    cruise speed; under full coverage RESUME returns to the course held before, as in the
-    paper."""
+    (flying on with it at γ passes it at only r·sin γ); under full coverage RESUME returns
+    to the course held before, as in the paper."""
     avoidance = {"max_avoid_time_s": 0.5, "rearm_delay_s": 2.0}
     if limited:
         avoider = _forward_view_avoider(**avoidance)
@@ -716,10 +715,6 @@ def test_after_a_stop_in_a_limited_view_resume_flies_on_before_turning_back(
         for k in range(1, 10)
     ]
     assert all(o.mode is Mode.RESUME for o in resume)
-    # flying on at lost_edge_speed_ratio (2) × the cruise speed: out of sight, it may
-    # still be closing; under full coverage at the cruise speed
-    speed = 0.4 if flies_on else 0.2
-    assert all(o.forward_speed_ref == pytest.approx(speed) for o in resume)
     if flies_on:  # at 1.6 m, turning left: the object (right, at γ) goes to 110°
         assert all(o.yaw_rate_cmd < -0.1 and abs(o.v_down_ref) < 1e-9 for o in resume)
         away = 0.5 - math.radians(110.0 - gamma_deg)
@@ -871,11 +866,8 @@ def test_an_object_first_seen_aft_is_not_let_go_on_j_opt_below_epsilon(
         state = AircraftState(time_s=8.1, position_ned=np.array([0.0, 0.0, -1.4]), yaw=0.648)
         out = avoider.step(state, _feature(8.1, *on_s_star_deg))
         assert "stopped_timeout" in out.events and out.mode is Mode.RESUME
-        # flies on at the stop's heading and altitude (not back to yaw 0 and 1.0 m), at
-        # the cruise speed: the whole sphere is seen (lost_edge_speed_ratio is a limited
-        # view's)
+        # flies on at the stop's heading and altitude (not back to yaw 0 and 1.0 m)
         assert abs(out.yaw_rate_cmd) < 1e-9 and abs(out.v_down_ref) < 1e-9
-        assert out.forward_speed_ref == pytest.approx(0.2)
 
 
 def _looking(avoider: VpcAvoider, down: float = -1.0, seconds: float = 1.0) -> float:

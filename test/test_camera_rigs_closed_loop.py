@@ -93,11 +93,6 @@ def test_a_forward_camera_keeps_the_object_in_view_while_avoiding_and_resumes():
         # flies on past it at twice the cruise speed (lost_edge_speed_ratio):
         ("forward_camera", "climbing", 2003262),  # 2.3×, was 0.21 m
         ("forward_camera", "climbing", 2003310),  # 1.3×, was 0.34 m
-        # Faster than the aircraft and seen from the start: a J_OPT ≤ ε stop while it still
-        # closed, below and aside, then met as the old course and altitude were resumed;
-        # RESUME flying on at twice the cruise speed (lost_edge_speed_ratio) leaves it:
-        ("forward_camera", "oblique", 2001995),  # 2.5×, was 0.37 m
-        ("forward_camera", "oblique", 3003766),  # 2.8×, was 0.41 m
         ("fisheye_rig", "crossing_left", 3),
         ("fisheye_rig", "overtaking", 5),
         ("fisheye_rig", "overtaking", 136),  # 1.3×, J_OPT ≤ ε stop while closing: 0.47 m

@@ -228,7 +228,7 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "avoidance.lost_edge_speed_ratio": (
         "",
         "an object lost at a side (azimuth) edge of a limited view: HOLD flies on past it at "
-        "this × model.forward_speed_mps; so does RESUME after a stop that last saw it in view",
+        "this × model.forward_speed_mps",
         1.0,
         3.0,
     ),

@@ -338,7 +338,7 @@ def horizontal_acceleration_bound(
 def _limited_in_azimuth(scenario: Scenario) -> bool:
     """Does the avoider fly with a view limited in azimuth (a forward camera's)? Only then
     does it side-step from an edge entry (``edge_sidestep_speed_ratio``) and fly on faster
-    past an object lost at a side edge, or after a stop (``lost_edge_speed_ratio``)."""
+    past an object lost at a side edge (``lost_edge_speed_ratio``)."""
     avoidance = avoider_settings(scenario).avoidance
     return any(not box.full_circle for box in limited_coverage(avoidance.coverage))
 

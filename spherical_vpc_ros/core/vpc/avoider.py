@@ -921,21 +921,12 @@ class VpcAvoider:
         # and climbing or descending straight back to the old course would fly at it
         # again: RESUME then flies on at the present altitude until re-armed, on a heading
         # that puts the object's last bearing abeam or aft (see _away_heading), and CRUISE
-        # returns to the old course after that. With a limited view, a stop that last saw
-        # the object in it flies on at lost_edge_speed_ratio × the cruise speed, as HOLD
-        # past an object lost at a side edge: that heading puts it out of sight. (After a
-        # loss at the view's edge, LOOK_STOPS, the cruise speed: one seen again while RESUME
-        # flies on is engaged at once, _watching_out_of_view, which the faster flight kept
-        # a descender at 0.8× from: 0.63 → 0.40 m.)
+        # returns to the old course after that.
         limited = _limited(self._view) or _limited(self._abandoned_view)
         still_closing = limited or self._first_seen_aft
-        faster = limited and event not in LOOK_STOPS
-        speed = self.settings.avoidance.lost_edge_speed_ratio if faster else 1.0
         self._resume_target = (
             FlightCondition(
-                self._away_heading(state),
-                self._flown_on_down(state),
-                speed * self.hold.forward_speed,
+                self._away_heading(state), self._flown_on_down(state), self.hold.forward_speed
             )
             if still_closing and self.hold is not None
             else None

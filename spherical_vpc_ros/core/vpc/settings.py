@@ -243,9 +243,7 @@ class AvoidanceSettings:
     # An object lost at a side (azimuth) edge of a limited view is passing beside or behind,
     # out of sight, and may still be closing (a climber or crosser faster than the
     # aircraft): HOLD flies on past it, away from its last bearing, at this multiple of
-    # model.forward_speed_mps (1: the cruise speed). So does RESUME after a stop with such a
-    # view that last saw the object in it (held near a constant bearing inside the view, it
-    # may still be closing).
+    # model.forward_speed_mps (1: the cruise speed).
     lost_edge_speed_ratio: float = 2.0
     # An object first seen at least side_escape_bearing off the nose (|γ₀|) where the view
     # is not limited in azimuth (the virtual point, a rig seeing every azimuth) is escaped
