@@ -827,7 +827,7 @@ MUTATIONS = [
     Mutation(
         "reach_bound_without_the_side_step",
         f"{PKG}/sim/encounters.py",
-        "    sidestep = avoidance.edge_sidestep_speed_ratio if limited else 0.0",
+        "    sidestep = avoidance.edge_sidestep_speed_ratio if flies_sidestep else 0.0",
         "    sidestep = 0.0",
         ("test/test_encounters.py",),
     ),

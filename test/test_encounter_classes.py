@@ -48,6 +48,11 @@ def test_fast_objects_of_every_class_are_avoided_and_the_flight_resumes(class_na
 CLOSE = dataclasses.replace(MODEL, time_to_collision_s=(4.0, 8.0))
 
 
+def _with_avoidance(scenario, **overrides):
+    """``scenario`` with some avoidance settings replaced (validated again)."""
+    return dataclasses.replace(scenario, vpc=scenario.vpc.with_overrides(avoidance=overrides))
+
+
 @pytest.mark.parametrize(("class_name", "seed"), [("crossing_left", 313), ("oblique", 133)])
 def test_objects_first_seen_a_few_seconds_out_are_kept_by_the_side_escape(class_name, seed):
     scenario, params = draw_encounter(CLOSE, class_name, seed)
@@ -55,8 +60,7 @@ def test_objects_first_seen_a_few_seconds_out_are_kept_by_the_side_escape(class_
     kept = run_scenario(scenario).metrics
     assert not kept["violated_safety"], f"min range {kept['min_range_m']:.2f} m"
     assert kept["min_range_m"] > 0.8
-    avoidance = dataclasses.replace(scenario.vpc.avoidance, side_escape_bearing=math.pi)
-    off = dataclasses.replace(scenario, vpc=dataclasses.replace(scenario.vpc, avoidance=avoidance))
+    off = _with_avoidance(scenario, side_escape_bearing=math.pi)
     assert run_scenario(off).metrics["min_range_m"] < 0.3  # the spiral alone: met
 
 
@@ -82,14 +86,6 @@ def test_an_overtaker_first_seen_at_the_sphere_is_kept_by_a_climb_from_its_first
 # speed, lost_edge_speed_ratio, which alone keeps these two at 1.37 m; the look is tested
 # where it was needed, flying on at the cruise speed.)
 FORWARD = dataclasses.replace(MODEL, sensor_modes=("forward_camera",))
-
-
-def _with_avoidance(scenario, **overrides):
-    vpc = scenario.vpc
-    return dataclasses.replace(
-        scenario,
-        vpc=dataclasses.replace(vpc, avoidance=dataclasses.replace(vpc.avoidance, **overrides)),
-    )
 
 
 @pytest.mark.parametrize("seed", [4722, 6322])

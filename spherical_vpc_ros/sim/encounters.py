@@ -373,9 +373,8 @@ def deviation_bounds(
     v = scenario.aircraft.forward_speed_mps
     slowest = avoidance.edge_escape_speed_ratio if avoidance.edge_escape_altitude_m > 0 else 1.0
     limited = _limited_in_azimuth(scenario)
-    sidestep = avoidance.edge_sidestep_speed_ratio if limited else 0.0
-    if avoidance.edge_sidestep_s <= 0.0:
-        sidestep = 0.0
+    flies_sidestep = limited and avoidance.edge_sidestep_s > 0.0
+    sidestep = avoidance.edge_sidestep_speed_ratio if flies_sidestep else 0.0
     quickest = avoidance.lost_edge_speed_ratio if limited else 1.0
     fastest = v * (math.hypot(max(1.0, abs(slowest), quickest), sidestep) + 1.0)
     omega = max(abs(bounds.yaw_rate_cmd_min), abs(bounds.yaw_rate_cmd_max))
