@@ -5,9 +5,12 @@ as separate processes on a private DDS domain; a source process of its own publi
 30 fps camera stream (a dim target on synthetic sky, stamped with the wall clock) with
 CameraInfo, IMU attitude and a state, plus a 100 Hz mocap stream through state_estimator,
 and this process listens to ``vpc/input_stamp`` (the stamp of the image whose feature each
-command used), counting what is stamped inside a measuring window. Prints median
-and p95 latency per resolution and message counts (published → detected → projected →
-commanded, mocap → state), then a machine-readable last line:
+command used), counting what is stamped inside a measuring window. Prints median and p95
+latency per resolution and layout (the listener hears the commands' stamps only: listening
+to the detections and features on the way would add readers and wake-ups to the path it
+measures), then, under the combined load, message counts at every stage (published →
+detected → projected → commanded, mocap → state) and where the time goes (image →
+detection → feature), then a machine-readable last line:
 ``latency_p95_ms_640x480=<f> latency_p95_ms_1280x720=<f>``.
 
 Run: ``.venv/bin/python benchmarks/graph_latency.py [--seconds 15]``.
@@ -161,12 +164,22 @@ def run_source(width: int, height: int, mocap: bool) -> None:
 
 
 def run_resolution(
-    width: int, height: int, seconds: float, logs: Path, *, mocap: bool, composed: bool = False
+    width: int,
+    height: int,
+    seconds: float,
+    logs: Path,
+    *,
+    mocap: bool,
+    composed: bool = False,
+    stage_probes: bool = False,
 ) -> dict[str, float]:
     """One measurement; with ``mocap`` the 100 Hz mocap → state_estimator stream runs too;
     ``composed`` runs detector, projector and avoider in one process (svpc_container).
     The camera source is a process of its own (:func:`run_source`); this one only listens,
-    counting what is stamped inside the measuring window."""
+    counting what is stamped inside the measuring window. ``stage_probes``: listen to the
+    detections and features too (their arrival times and counts) — which perturbs what is
+    measured: two more readers on the image path and this process woken three times a
+    frame, on two cores ≈ 1 ms of the p95 at 1280×720, so the latency runs go without."""
     processes = []
     for index, command in enumerate(node_commands(mocap=mocap, composed=composed)):
         with open(logs / f"process{index}_{width}_{composed}.log", "w") as log:
@@ -215,12 +228,13 @@ def run_resolution(
 
             return callback
 
-        node.create_subscription(
-            PointStamped, "detection", arrival("detection", "detections"), COMMAND_QOS
-        )
-        node.create_subscription(
-            Vector3Stamped, "feature", arrival("feature", "features"), COMMAND_QOS
-        )
+        if stage_probes:
+            node.create_subscription(
+                PointStamped, "detection", arrival("detection", "detections"), COMMAND_QOS
+            )
+            node.create_subscription(
+                Vector3Stamped, "feature", arrival("feature", "features"), COMMAND_QOS
+            )
 
         def on_state(msg: Odometry) -> None:
             counts["states"] += inside(stamp_s(msg.header.stamp))
@@ -229,9 +243,7 @@ def run_resolution(
         # Wait for discovery: every node process up (publishing its outputs).
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and (
-            node.count_publishers("detection") < 1
-            or node.count_publishers("feature") < 1
-            or node.count_publishers("vpc/input_stamp") < 1
+            node.count_publishers("vpc/input_stamp") < 1
             or (mocap and node.count_publishers("state") < 1)
         ):
             rclpy.spin_once(node, timeout_sec=0.05)
@@ -280,6 +292,15 @@ def run_resolution(
     }
 
 
+def detector_line(r: dict[str, float]) -> str:
+    """The detector node's own stage medians (its diagnostics)."""
+    return (
+        f"arrival {r['arrival_lag_ms_p50']:.2f} ms after the stamp, decode "
+        f"{r['decode_ms_p50']:.2f}, detect {r['detect_ms_p50']:.2f}, publish "
+        f"{r['publish_ms_p50']:.2f} ms"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seconds", type=float, default=15.0)
@@ -307,22 +328,21 @@ def main() -> None:
                 p95[f"{prefix}latency_p95_ms_{width}x{height}"] = r["p95_ms"]
                 print(
                     f"latency {width}×{height}, {layout}: median {r['median_ms']:.2f} ms, p95 "
-                    f"{r['p95_ms']:.2f} ms over {r['commands']} commands (median image → "
-                    f"detection {r['detection_median_ms']:.2f} ms, → feature "
-                    f"{r['feature_median_ms']:.2f} ms); images {r['images']} → detections "
-                    f"{r['detections']} → features {r['features']}; in the detector node "
-                    f"(medians): arrival {r['arrival_lag_ms_p50']:.2f} ms after the stamp, "
-                    f"decode {r['decode_ms_p50']:.2f}, detect {r['detect_ms_p50']:.2f}, "
-                    f"publish {r['publish_ms_p50']:.2f} ms",
+                    f"{r['p95_ms']:.2f} ms; images {r['images']} → commands {r['commands']}; "
+                    f"in the detector node (medians): {detector_line(r)}",
                     flush=True,
                 )
         for width, height in ((640, 480), (1280, 720)):
-            r = run_resolution(width, height, args.seconds, Path(tmp), mocap=True)
+            r = run_resolution(
+                width, height, args.seconds, Path(tmp), mocap=True, stage_probes=True
+            )
             print(
-                f"keeping up, {width}×{height} at 30 fps + mocap at 100 Hz: images "
-                f"{r['images']} → detections {r['detections']} → features {r['features']} → "
-                f"commands {r['commands']}; mocap {r['mocap']} → states {r['states']} "
-                f"(latency p95 {r['p95_ms']:.2f} ms under this load)",
+                f"keeping up, {width}×{height} at 30 fps + mocap at 100 Hz, with the stage "
+                f"probes: images {r['images']} → detections {r['detections']} → features "
+                f"{r['features']} → commands {r['commands']}; mocap {r['mocap']} → states "
+                f"{r['states']} (median image → detection {r['detection_median_ms']:.2f} ms, → "
+                f"feature {r['feature_median_ms']:.2f} ms; latency median {r['median_ms']:.2f}, "
+                f"p95 {r['p95_ms']:.2f} ms under this load); detector: {detector_line(r)}",
                 flush=True,
             )
     print(" ".join(f"{key}={value:.3f}" for key, value in p95.items()))

@@ -39,6 +39,21 @@ MANAGED_TESTS = ("test/test_managed_nodes.py",)
 AUTOPILOT_TESTS = ("test/test_autopilot_outputs.py", "test/test_managed_nodes.py")
 DETECTION_TESTS = ("test/test_detection_compiled.py", "test/test_detection.py")
 MUTATIONS = [
+    # Latency: the projector builds a camera model only for a new calibration
+    Mutation(
+        "projector_calibration_key_ignores_the_distortion",
+        f"{PKG}/nodes/sphere_projector.py",
+        "distortion_model, tuple(msg.k), tuple(msg.d))",
+        "distortion_model, tuple(msg.k))",
+        ("test/test_nodes_fuzz.py",),
+    ),
+    Mutation(
+        "projector_keeps_the_first_calibration",
+        f"{PKG}/nodes/sphere_projector.py",
+        "        if key == source.info_key:",
+        "        if source.info_key is not None:",
+        ("test/test_nodes_fuzz.py",),
+    ),
     # Envelope: objects closing from behind, objects near a pole of the sphere
     Mutation(
         "aft_object_kept_on_its_side",

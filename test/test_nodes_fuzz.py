@@ -187,3 +187,40 @@ def test_sphere_projector_inputs(nodes, values, sec, nsec):
     node._on_detection(camera, detection)
     assert node.counters["callback_errors"] == 0
     assert all(_finite_fields(m) for m in out.messages)
+
+
+def _camera_info(focal_px: float, cx: float = 320.0) -> CameraInfo:
+    info = CameraInfo()
+    info.width, info.height, info.distortion_model = 640, 480, "plumb_bob"
+    info.k = [focal_px, 0.0, cx, 0.0, focal_px, 240.0, 0.0, 0.0, 1.0]
+    info.d = [0.0] * 5
+    return info
+
+
+def test_sphere_projector_rebuilds_the_camera_only_when_the_calibration_changes(nodes):
+    """The CameraInfo sent with every frame is built into a camera model once; a changed
+    calibration replaces it, an implausible one never does."""
+    node = nodes["projector"]
+    camera = node._inputs[0]
+    node._on_info(camera, _camera_info(500.0))
+    built = camera.camera
+    assert built is not None and built.K[0, 0] == 500.0
+    node._on_info(camera, _camera_info(500.0))  # the same calibration, a new message
+    assert camera.camera is built
+    node._on_info(camera, _camera_info(520.0, cx=330.0))  # recalibrated
+    assert camera.camera is not built
+    assert camera.camera.K[0, 0] == 520.0 and camera.camera.K[0, 2] == 330.0
+    rejected = node.counters["camera_info_rejected"]
+    node._on_info(camera, _camera_info(math.nan))
+    assert node.counters["camera_info_rejected"] == rejected + 1
+    assert camera.camera.K[0, 0] == 520.0  # kept
+    node._on_info(camera, _camera_info(520.0, cx=330.0))  # back to the one in use: kept
+    assert camera.camera.K[0, 0] == 520.0
+    node._on_info(camera, _camera_info(520.0, cx=320.0))  # only the principal point moved
+    assert camera.camera.K[0, 2] == 320.0
+    node._on_info(camera, _camera_info(500.0))  # and back to the first one: rebuilt
+    assert camera.camera.K[0, 0] == 500.0
+    distorted = _camera_info(500.0)
+    distorted.d = [-0.1, 0.01, 0.0, 0.0, 0.0]  # only the distortion changed
+    node._on_info(camera, distorted)
+    assert camera.camera.distortion[0] == -0.1

@@ -91,6 +91,11 @@ SPECS = [
 ]
 
 
+def calibration_key(msg: CameraInfo) -> tuple[Any, ...]:
+    """The fields of a CameraInfo that :func:`camera_from_info` reads."""
+    return (msg.width, msg.height, msg.distortion_model, tuple(msg.k), tuple(msg.d))
+
+
 class CameraInput:
     """One camera of the rig: its mount, its last good calibration and its feature topic."""
 
@@ -98,6 +103,7 @@ class CameraInput:
         self.name = name
         self.mount = mount
         self.info: CameraInfo | None = None
+        self.info_key: tuple[Any, ...] | None = None  # what ``camera`` was built from
         self.camera: CameraModel | None = None
         self.publisher: Any = None  # c/feature for a named camera
 
@@ -170,13 +176,17 @@ class SphereProjectorNode(Node):
         self._set_mounts(values)
 
     def _on_info(self, source: CameraInput, msg: CameraInfo) -> None:
+        key = calibration_key(msg)
+        if key == source.info_key:  # the calibration in use, again (a driver sends it
+            source.info = msg  # with every frame): building it costs ≈ 0.4 ms a frame
+            return
         try:  # build now: an implausible calibration never replaces a good one
             camera = camera_from_info(msg, source.mount)
         except GeometryError as error:
             self.counters["camera_info_rejected"] += 1
             self.get_logger().warning(f"camera_info rejected: {error}", throttle_duration_sec=5.0)
             return
-        source.info, source.camera = msg, camera
+        source.info, source.info_key, source.camera = msg, key, camera
 
     def _on_imu(self, msg: Imu) -> None:
         now = clock_seconds(self)
