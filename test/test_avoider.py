@@ -1383,3 +1383,68 @@ def test_an_object_lost_at_a_side_edge_before_its_window_completed_is_looked_for
         assert abs(out.yaw_rate_cmd) < 1e-9  # held there
     else:
         assert all(abs(o.yaw_rate_cmd) < 1e-9 for o in outs)
+
+
+def _stopped_on_j_opt(avoider: VpcAvoider, down: float) -> tuple[float, list[str]]:
+    """Engage (at 1.0 m), then hold the feature on s* at ``down`` with the world bearing
+    turning (not a collision course) until J_OPT ≤ ε stops the engagement."""
+    t, _ = _engage(avoider, 80.0, 20.0)
+    assert avoider.reference is not None
+    sigma_ref, gamma_ref = (float(v) for v in avoider.reference[3:5])
+    events: list[str] = []
+    while avoider.mode is not Mode.RESUME and t < 20.0:
+        state = AircraftState(time_s=t, position_ned=np.array([0.0, 0.0, down]), yaw=0.1 * t)
+        events += avoider.step(state, FeatureMeasurement(t, sigma_ref, gamma_ref)).events
+        t += 0.04
+    return t, events
+
+
+@pytest.mark.parametrize(
+    ("limited", "delay_s", "kept_s"),
+    [
+        (True, 3.0, 3.0),  # a forward camera: the altitude kept 3 s after re-arming
+        (True, 0.0, 0.0),  # ... or not at all
+        (False, 3.0, 0.0),  # the whole sphere seen: back at once, as in the paper
+    ],
+)
+def test_after_a_j_opt_stop_in_a_limited_view_cruise_keeps_the_altitude_a_while(
+    limited, delay_s, kept_s
+):
+    """J_OPT ≤ ε with a forward camera can come with the object still closing (σ brought
+    to σ* by its own approach): re-armed, CRUISE turns back to the old heading at once
+    but returns to the old altitude (1.0 m) only altitude_return_delay_s later."""
+    avoidance = {"stop_threshold": 5.0, "rearm_delay_s": 2.0, "altitude_return_delay_s": delay_s}
+    if limited:
+        avoider = _forward_view_avoider(**avoidance)
+    else:
+        avoider = VpcAvoider(VpcSettings().with_overrides(avoidance=avoidance))
+    t, events = _stopped_on_j_opt(avoider, down=-1.6)
+    assert "stopped" in events
+    away = AircraftState(time_s=t, position_ned=np.array([0.0, 0.0, -1.6]), yaw=0.8)
+    rearmed_at = None
+    for k in range(int((2.0 + delay_s + 1.0) / 0.04)):
+        now = dataclasses.replace(away, time_s=t + 0.04 * k)
+        out = avoider.step(now, None)
+        if "rearmed" in out.events:
+            rearmed_at = now.time_s
+        if rearmed_at is None:
+            continue
+        assert out.mode is Mode.CRUISE and out.yaw_rate_cmd < -0.1  # back to yaw 0 at once
+        if now.time_s < rearmed_at + kept_s - 0.04:
+            assert abs(out.v_down_ref) < 1e-9, now.time_s - rearmed_at  # at 1.6 m still
+        elif now.time_s > rearmed_at + kept_s + 0.04:
+            assert out.v_down_ref > 0.1  # descending to 1.0 m
+    assert rearmed_at is not None
+
+
+def test_after_a_stop_on_the_time_bound_cruise_returns_to_the_altitude_at_once():
+    """Only a J_OPT stop keeps the altitude: the time bound says nothing of the object."""
+    avoider = _forward_view_avoider(max_avoid_time_s=0.5, rearm_delay_s=2.0)
+    t, _ = _engage(avoider, 80.0, 20.0)
+    high = AircraftState(time_s=t, position_ned=np.array([0.0, 0.0, -1.6]))
+    while avoider.mode is not Mode.RESUME:
+        high = dataclasses.replace(high, time_s=high.time_s + 0.04)
+        avoider.step(high, _feature(high.time_s, 80.0, 20.0))
+    out = avoider.step(dataclasses.replace(high, time_s=high.time_s + 2.1), None)
+    assert "rearmed" in out.events and "stopped_timeout" in [e for _, e in avoider.counters.events]
+    assert out.v_down_ref > 0.1

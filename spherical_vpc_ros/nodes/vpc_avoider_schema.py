@@ -204,6 +204,14 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         0.0,
         60.0,
     ),
+    "avoidance.altitude_return_delay_s": (
+        "s",
+        "after a J_OPT ≤ ε stop in a view limited in azimuth, CRUISE keeps the altitude "
+        "RESUME flew on at this long after re-arming before returning to the old one; 0 = at "
+        "once",
+        0.0,
+        120.0,
+    ),
     "avoidance.edge_sidestep_speed_ratio": (
         "",
         "side-step of an edge entry at a side (azimuth) edge: lateral speed away from the "

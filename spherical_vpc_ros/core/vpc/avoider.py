@@ -200,6 +200,11 @@ class VpcAvoider:
         self._look_reached_at: float | None = None
         self._look_deadline = -math.inf
         self._brake_until = -math.inf  # the top-edge look's back-off lasts until then
+        # After a J_OPT stop in a view limited in azimuth (altitude_return_delay_s): the
+        # stop was one (until re-armed), then the altitude CRUISE keeps and until when.
+        self._stopped_in_view = False
+        self._kept_down: float | None = None
+        self._kept_down_until = -math.inf
         self._started_at = math.nan  # time of the first step
         self._armed = False
         self._last_feature: FeatureMeasurement | None = None
@@ -249,6 +254,11 @@ class VpcAvoider:
             self.mode = Mode.CRUISE
             self._passed_reported = False
             self._escape_down = None  # back to the old course
+            if self._stopped_in_view and self._resume_target is not None:
+                self._kept_down = self._resume_target.down
+                delay = self.settings.avoidance.altitude_return_delay_s
+                self._kept_down_until = state.time_s + delay
+            self._stopped_in_view = False
             events.append("rearmed")
             side, self._look_side = self._look_side, 0.0
             self._start_look(state, events, side)
@@ -306,7 +316,8 @@ class VpcAvoider:
         if self._escape_down is None:
             braking = state.time_s < self._brake_until
             speed = self._back_off_speed() if braking else self.hold.forward_speed
-            target = replace(self.hold, yaw=heading, forward_speed=speed)
+            down = self._cruise_down(state)
+            target = replace(self.hold, yaw=heading, down=down, forward_speed=speed)
             return self._cruise_output(state, events, target)
         target = FlightCondition(heading, self._escape_down, self._escape_speed(state))
         return self._cruise_output(
@@ -399,6 +410,16 @@ class VpcAvoider:
             events.append("return_look_done")
             return self.hold.yaw
         return self._look_yaw
+
+    def _cruise_down(self, state: AircraftState) -> float:
+        """The altitude (NED down) CRUISE holds: the old one — or, for
+        ``altitude_return_delay_s`` after re-arming from a J_OPT stop in a view limited in
+        azimuth, the one RESUME flew on at (the object may still be closing there)."""
+        assert self.hold is not None
+        if self._kept_down is not None and state.time_s < self._kept_down_until:
+            return self._kept_down
+        self._kept_down = None
+        return self.hold.down
 
     def _passed_before_engaging(self) -> bool:
         """After an engagement, an object being left behind does not engage again: once its
@@ -559,6 +580,7 @@ class VpcAvoider:
             and gamma0 * gamma_ref < 0
         )
         self._losses = 0
+        self._kept_down = None  # (a new engagement decides its own altitude)
         self._look_yaw = None  # (a look that found something has done its job)
         self._look_side = 0.0  # (nor is one due after an engagement from RESUME)
         self._brake_until = -math.inf
@@ -924,6 +946,7 @@ class VpcAvoider:
         # returns to the old course after that.
         limited = _limited(self._view) or _limited(self._abandoned_view)
         still_closing = limited or self._first_seen_aft
+        self._stopped_in_view = limited and event == "stopped"  # (J_OPT ≤ ε)
         self._resume_target = (
             FlightCondition(
                 self._away_heading(state), self._flown_on_down(state), self.hold.forward_speed

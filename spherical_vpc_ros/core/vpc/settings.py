@@ -287,6 +287,12 @@ class AvoidanceSettings:
     # return_look_s at edge_escape_speed_ratio instead (the top-edge look; 0 s: off).
     return_look_angle: float = math.radians(60.0)
     return_look_s: float = 2.0
+    # With a view limited in azimuth, J_OPT ≤ ε can come with the object still closing: on
+    # a constant bearing inside the view, its σ brought to σ* by its own approach. RESUME
+    # flies on at the altitude the engagement reached; after re-arming, CRUISE turns back to
+    # the old heading at once but keeps that altitude altitude_return_delay_s longer before
+    # returning to the old one — where the object, out of sight, may now be (0: at once).
+    altitude_return_delay_s: float = 5.0
     # After an engagement, an object aft of the beam drifting further aft (being left behind)
     # does not engage again; one closing, or seen forward of the beam, still does.
     ignore_passed_objects: bool = True
@@ -380,6 +386,12 @@ class AvoidanceSettings:
             "avoidance.return_look_s",
             "≥ 0 s (0: off)",
             self.return_look_s,
+        )
+        _require(
+            0 <= self.altitude_return_delay_s < math.inf,
+            "avoidance.altitude_return_delay_s",
+            "≥ 0 s (0: at once)",
+            self.altitude_return_delay_s,
         )
         _require(
             0 <= self.edge_sidestep_speed_ratio <= 2.0,
