@@ -594,6 +594,32 @@ def test_after_losing_an_object_at_the_edge_the_return_looks_towards_its_side(ga
     assert out.yaw_rate_cmd == pytest.approx(-turn)  # back to the old one
 
 
+@pytest.mark.parametrize(("yaw_at_loss", "side"), [(0.0, 1.0), (2.6, -1.0), (-2.6, -1.0)])
+def test_the_return_look_turns_to_the_side_of_the_old_course_the_object_was_last_on(
+    yaw_at_loss, side
+):
+    """The look turns off the *old* course (yaw 0): lost at the right edge (γ = 44°) while
+    flying yaw 2.6 rad, the object's last bearing, 2.6 + 0.77 rad, is 167° to the *left* of
+    that course (its γ alone said right); at −2.6 rad, 106° to the left."""
+    avoider = _forward_view_avoider()
+    a = avoider.settings.avoidance
+    t, _ = _engage(avoider, 75.0, 25.0)
+    for gamma in np.linspace(25.0, 44.0, 10):
+        avoider.step(_state(t, yaw=yaw_at_loss), _feature(t, 75.0, float(gamma)))
+        t += 0.04
+    out = None
+    while out is None or "rearmed" not in out.events:
+        out = avoider.step(_state(t, yaw=yaw_at_loss), None)
+        assert t < 60.0
+        t += 0.04
+    assert "return_look" in out.events
+    look = side * a.return_look_angle
+    held = avoider.step(_state(t, yaw=look), None)  # along the look's heading: held
+    assert held.mode is Mode.CRUISE and abs(held.yaw_rate_cmd) < 1e-9
+    other = avoider.step(_state(t + 0.04, yaw=-look), None)  # not the other side's
+    assert abs(other.yaw_rate_cmd) > 0.1
+
+
 def _lost_at_the_edge_for_good(avoider: VpcAvoider, gamma_deg: float) -> float:
     """Engage an object at ``gamma_deg``, let it drift out past the view's edge and fly
     the HOLD out: the time of the stop (stopped_passed_out_of_view)."""

@@ -955,8 +955,12 @@ class VpcAvoider:
             else None
         )
         if limited and event in LOOK_STOPS and self._predicted is not None:
-            gamma = wrap_scalar(float(self._predicted[1]))
-            self._look_side = math.copysign(1.0, gamma) if abs(gamma) > 1e-3 else 0.0
+            # the side of the old course the object was last on: the look turns off that
+            # course, and the heading flown then (turned away, perhaps half round) says
+            # nothing of it
+            old_yaw = self.hold.yaw if self.hold is not None else state.yaw
+            bearing = wrap_scalar(state.yaw + float(self._predicted[1]) - old_yaw)
+            self._look_side = math.copysign(1.0, bearing) if abs(bearing) > 1e-3 else 0.0
         if self._view is not None:
             self.solver.set_feature_bounds(None, None)
             self._view = None
