@@ -806,6 +806,13 @@ MUTATIONS = [
         COVERAGE_TESTS,
     ),
     Mutation(
+        "return_look_side_from_gamma_alone",
+        f"{PKG}/core/vpc/avoider.py",
+        "            bearing = wrap_scalar(state.yaw + float(self._predicted[1]) - old_yaw)",
+        "            bearing = wrap_scalar(float(self._predicted[1]))",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
         "return_look_away_from_the_objects_side",
         f"{PKG}/core/vpc/avoider.py",
         "        self._look_yaw = wrap_scalar(self.hold.yaw + side * a.return_look_angle)",

@@ -104,7 +104,7 @@ vpc_avoider:
       max_feature_losses: 3
       # detections ignored this long after a stop (RESUME); not after stopped_passed_out_of_view, whose object seen again engages at once [s] (range 0 … 10000)
       rearm_delay_s: 5.0
-      # return look: after an object lost at the edge of a view limited in azimuth and not seen again, CRUISE first turns to the old heading plus this towards the object's side and holds it return_look_s, then flies the old heading; 0 = off [rad] (range 0 … 3.14159)
+      # return look: after an object lost at the edge of a view limited in azimuth and not seen again, CRUISE first turns to the old heading plus this towards the side of the old course the object was last on and holds it return_look_s, then flies the old heading; 0 = off [rad] (range 0 … 3.14159)
       return_look_angle: 1.047197551
       # how long the return look holds its heading once there, and how long the top-edge look (detections stopped at a limited view's top edge before the engagement window completed) backs off at edge_escape_speed_ratio; 0 = off [s] (range 0 … 60)
       return_look_s: 2.0

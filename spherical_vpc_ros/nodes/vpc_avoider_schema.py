@@ -191,8 +191,9 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "avoidance.return_look_angle": (
         "rad",
         "return look: after an object lost at the edge of a view limited in azimuth and not "
-        "seen again, CRUISE first turns to the old heading plus this towards the object's "
-        "side and holds it return_look_s, then flies the old heading; 0 = off",
+        "seen again, CRUISE first turns to the old heading plus this towards the side of "
+        "the old course the object was last on and holds it return_look_s, then flies the "
+        "old heading; 0 = off",
         0.0,
         PI,
     ),

@@ -32,8 +32,8 @@
   behind (aft and drifting aft, ``ignore_passed_objects``) does not engage again. After an
   object was lost at the edge of a view limited in azimuth for good, it is not ignored —
   seen again while RESUME flies on, it has not passed, and its window engages — and CRUISE
-  first looks towards its last side (the *return look*, ``return_look_angle``) before it
-  flies the old heading.
+  first looks towards the side of the old course it was last on (the *return look*,
+  ``return_look_angle``) before it flies the old heading.
 """
 
 from __future__ import annotations

@@ -280,7 +280,8 @@ class AvoidanceSettings:
     # With a view limited in azimuth, an object lost at the view's edge and not seen again
     # (stopped_passed_out_of_view) need not have gone: a slower crosser turned away from is
     # still crossing the old course. After re-arming, CRUISE first looks: it turns to the
-    # old heading plus return_look_angle towards the object's last side, holds that
+    # old heading plus return_look_angle towards the side of the old course the object's
+    # last bearing was on (its world bearing, not its γ: RESUME turned away), holds that
     # return_look_s (the view sweeps where the object would now be; a detection engages as
     # any other), then flies the old heading. 0 (either): off. Detections that stopped at
     # the view's top edge before the engagement window completed: back off for
