@@ -93,6 +93,15 @@ def test_a_forward_camera_keeps_the_object_in_view_while_avoiding_and_resumes():
         # flies on past it at twice the cruise speed (lost_edge_speed_ratio):
         ("forward_camera", "climbing", 2003262),  # 2.3×, was 0.21 m
         ("forward_camera", "climbing", 2003310),  # 1.3×, was 0.34 m
+        # Fast obliques on a constant bearing in the view until their own approach brought σ
+        # to σ* (J_OPT ≤ ε while closing), turned away from, then met out of view as the
+        # aircraft went back to its old altitude: the altitude kept altitude_return_delay_s
+        # longer after re-arming:
+        ("forward_camera", "oblique", 2001995),  # 2.5×, was 0.37 m
+        ("forward_camera", "oblique", 3003766),  # 2.8×, was 0.41 m
+        # Lost at a side edge twice, beside the aircraft out of view: the return look turns
+        # to the side of the old course the object was last on (its γ alone said the other):
+        ("forward_camera", "oblique", 5949),  # 1.4×, was 0.44 m
         ("fisheye_rig", "crossing_left", 3),
         ("fisheye_rig", "overtaking", 5),
         ("fisheye_rig", "overtaking", 136),  # 1.3×, J_OPT ≤ ε stop while closing: 0.47 m
