@@ -108,7 +108,7 @@ vpc_avoider:
       return_look_angle: 1.047197551
       # how long the return look holds its heading once there, and how long the top-edge look (detections stopped at a limited view's top edge before the engagement window completed) backs off at edge_escape_speed_ratio; 0 = off [s] (range 0 … 60)
       return_look_s: 2.0
-      # after a J_OPT ≤ ε stop, or a loss at the edge never reacquired, in a view limited in azimuth, CRUISE keeps the altitude RESUME flew on at this long after re-arming (and through the return look) before returning to the old one; 0 = at once (after the look) [s] (range 0 … 120)
+      # after a J_OPT ≤ ε stop in a view limited in azimuth, CRUISE keeps the altitude RESUME flew on at this long after re-arming before returning to the old one; 0 = at once [s] (range 0 … 120)
       altitude_return_delay_s: 5.0
       # after an engagement, an object aft and drifting aft does not engage again
       ignore_passed_objects: true

@@ -207,10 +207,9 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     ),
     "avoidance.altitude_return_delay_s": (
         "s",
-        "after a J_OPT ≤ ε stop, or a loss at the edge never reacquired, in a view limited "
-        "in azimuth, CRUISE keeps the altitude RESUME flew on at this long after re-arming "
-        "(and through the return look) before returning to the old one; 0 = at once (after "
-        "the look)",
+        "after a J_OPT ≤ ε stop in a view limited in azimuth, CRUISE keeps the altitude "
+        "RESUME flew on at this long after re-arming before returning to the old one; 0 = at "
+        "once",
         0.0,
         120.0,
     ),

@@ -413,9 +413,8 @@ class VpcAvoider:
 
     def _cruise_down(self, state: AircraftState) -> float:
         """The altitude (NED down) CRUISE holds: the old one — or, for
-        ``altitude_return_delay_s`` after re-arming from a J_OPT stop or a loss at the edge
-        never reacquired in a view limited in azimuth, and through the return look, the one
-        RESUME flew on at (the object, out of sight, may still be closing)."""
+        ``altitude_return_delay_s`` after re-arming from a J_OPT stop in a view limited in
+        azimuth, the one RESUME flew on at (the object may still be closing there)."""
         assert self.hold is not None
         if self._kept_down is not None and (
             state.time_s < self._kept_down_until or self._look_yaw is not None

@@ -289,12 +289,10 @@ class AvoidanceSettings:
     return_look_angle: float = math.radians(60.0)
     return_look_s: float = 2.0
     # With a view limited in azimuth, J_OPT ≤ ε can come with the object still closing: on
-    # a constant bearing inside the view, its σ brought to σ* by its own approach; and an
-    # object lost at the view's edge and not seen again may be just outside it. RESUME
+    # a constant bearing inside the view, its σ brought to σ* by its own approach. RESUME
     # flies on at the altitude the engagement reached; after re-arming, CRUISE turns back to
-    # the old heading at once (or looks first) but keeps that altitude
-    # altitude_return_delay_s longer, and through the return look, before returning to the
-    # old one — where the object, out of sight, may now be (0: after the look, if any).
+    # the old heading at once but keeps that altitude altitude_return_delay_s longer before
+    # returning to the old one — where the object, out of sight, may now be (0: at once).
     altitude_return_delay_s: float = 5.0
     # After an engagement, an object aft of the beam drifting further aft (being left behind)
     # does not engage again; one closing, or seen forward of the beam, still does.
