@@ -39,41 +39,26 @@ MANAGED_TESTS = ("test/test_managed_nodes.py",)
 AUTOPILOT_TESTS = ("test/test_autopilot_outputs.py", "test/test_managed_nodes.py")
 DETECTION_TESTS = ("test/test_detection_compiled.py", "test/test_detection.py")
 MUTATIONS = [
-    # Envelope: the altitude kept after a stop in a limited view (J_OPT, or a loss at the
-    # edge never reacquired)
+    # Envelope: the altitude kept after a J_OPT stop in a limited view
     Mutation(
-        "altitude_returned_at_once_after_a_limited_view_stop",
+        "altitude_returned_at_once_after_a_j_opt_stop",
         f"{PKG}/core/vpc/avoider.py",
-        '        self._stopped_in_view = limited and (event == "stopped" or event in LOOK_STOPS)',
+        '        self._stopped_in_view = limited and event == "stopped"  # (J_OPT ≤ ε)',
         "        self._stopped_in_view = False",
         ("test/test_avoider.py",),
     ),
     Mutation(
         "altitude_kept_after_every_limited_view_stop",
         f"{PKG}/core/vpc/avoider.py",
-        '        self._stopped_in_view = limited and (event == "stopped" or event in LOOK_STOPS)',
+        '        self._stopped_in_view = limited and event == "stopped"  # (J_OPT ≤ ε)',
         "        self._stopped_in_view = limited",
-        ("test/test_avoider.py",),
-    ),
-    Mutation(
-        "altitude_kept_only_after_j_opt_stops",
-        f"{PKG}/core/vpc/avoider.py",
-        '        self._stopped_in_view = limited and (event == "stopped" or event in LOOK_STOPS)',
-        '        self._stopped_in_view = limited and event == "stopped"',
-        ("test/test_avoider.py",),
-    ),
-    Mutation(
-        "altitude_returned_during_the_return_look",
-        f"{PKG}/core/vpc/avoider.py",
-        "            state.time_s < self._kept_down_until or self._look_yaw is not None",
-        "            state.time_s < self._kept_down_until",
         ("test/test_avoider.py",),
     ),
     Mutation(
         "altitude_kept_for_good",
         f"{PKG}/core/vpc/avoider.py",
-        "            state.time_s < self._kept_down_until or self._look_yaw is not None",
-        "            True",
+        "        if self._kept_down is not None and state.time_s < self._kept_down_until:",
+        "        if self._kept_down is not None:",
         ("test/test_avoider.py",),
     ),
     # Latency: the projector builds a camera model only for a new calibration

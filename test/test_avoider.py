@@ -1463,40 +1463,6 @@ def test_after_a_j_opt_stop_in_a_limited_view_cruise_keeps_the_altitude_a_while(
     assert rearmed_at is not None
 
 
-def test_the_altitude_is_kept_through_the_return_look_after_a_loss_at_the_edge():
-    """Lost at a side edge and not seen again (stopped_passed_out_of_view): the object may
-    be just outside the view, at the altitude the escape left — CRUISE keeps the altitude
-    RESUME flew on at while the return look lasts (past altitude_return_delay_s), and
-    returns to the old one (1.0 m) once the look is done."""
-    avoider = _forward_view_avoider(altitude_return_delay_s=1.0)
-    a = avoider.settings.avoidance
-
-    def high(t: float, yaw: float = 0.0) -> AircraftState:  # at 1.6 m
-        return AircraftState(time_s=t, position_ned=np.array([0.0, 0.0, -1.6]), yaw=yaw)
-
-    t, _ = _engage(avoider, 75.0, 25.0)
-    for gamma in np.linspace(25.0, 44.0, 10):
-        avoider.step(high(t), _feature(t, 75.0, float(gamma)))
-        t += 0.04
-    out = None
-    while out is None or "rearmed" not in out.events:
-        out = avoider.step(high(t), None)
-        t += 0.04
-    assert "return_look" in out.events
-    rearmed_at, look = t, a.return_look_angle
-    while t < rearmed_at + 2.0:  # turning, past the 1 s delay: level at 1.6 m
-        out = avoider.step(high(t, 0.5 * look), None)
-        assert out.mode is Mode.CRUISE and abs(out.v_down_ref) < 1e-9
-        t += 0.04
-    there = t
-    while "return_look_done" not in out.events:  # along the look's heading: still level
-        assert abs(out.v_down_ref) < 1e-9
-        out = avoider.step(high(t, look), None)
-        t += 0.04
-        assert t < there + a.return_look_s + 0.2
-    assert out.v_down_ref > 0.1  # the look done: down to 1.0 m
-
-
 def test_after_a_stop_on_the_time_bound_cruise_returns_to_the_altitude_at_once():
     """Only a J_OPT stop keeps the altitude: the time bound says nothing of the object."""
     avoider = _forward_view_avoider(max_avoid_time_s=0.5, rearm_delay_s=2.0)

@@ -416,9 +416,7 @@ class VpcAvoider:
         ``altitude_return_delay_s`` after re-arming from a J_OPT stop in a view limited in
         azimuth, the one RESUME flew on at (the object may still be closing there)."""
         assert self.hold is not None
-        if self._kept_down is not None and (
-            state.time_s < self._kept_down_until or self._look_yaw is not None
-        ):
+        if self._kept_down is not None and state.time_s < self._kept_down_until:
             return self._kept_down
         self._kept_down = None
         return self.hold.down
@@ -948,8 +946,7 @@ class VpcAvoider:
         # returns to the old course after that.
         limited = _limited(self._view) or _limited(self._abandoned_view)
         still_closing = limited or self._first_seen_aft
-        # (J_OPT ≤ ε, or lost at the view's edge and not seen again)
-        self._stopped_in_view = limited and (event == "stopped" or event in LOOK_STOPS)
+        self._stopped_in_view = limited and event == "stopped"  # (J_OPT ≤ ε)
         self._resume_target = (
             FlightCondition(
                 self._away_heading(state), self._flown_on_down(state), self.hold.forward_speed
