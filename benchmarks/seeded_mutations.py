@@ -43,15 +43,15 @@ MUTATIONS = [
     Mutation(
         "altitude_returned_at_once_after_a_j_opt_stop",
         f"{PKG}/core/vpc/avoider.py",
-        '        self._stopped_in_view = limited and event == "stopped"  # (J_OPT ≤ ε)',
-        "        self._stopped_in_view = False",
+        '        kept = limited and event == "stopped"  # (J_OPT ≤ ε)',
+        "        kept = False",
         ("test/test_avoider.py",),
     ),
     Mutation(
         "altitude_kept_after_every_limited_view_stop",
         f"{PKG}/core/vpc/avoider.py",
-        '        self._stopped_in_view = limited and event == "stopped"  # (J_OPT ≤ ε)',
-        "        self._stopped_in_view = limited",
+        '        kept = limited and event == "stopped"  # (J_OPT ≤ ε)',
+        "        kept = limited",
         ("test/test_avoider.py",),
     ),
     Mutation(

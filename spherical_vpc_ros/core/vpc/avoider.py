@@ -201,8 +201,7 @@ class VpcAvoider:
         self._look_deadline = -math.inf
         self._brake_until = -math.inf  # the top-edge look's back-off lasts until then
         # After a J_OPT stop in a view limited in azimuth (altitude_return_delay_s): the
-        # stop was one (until re-armed), then the altitude CRUISE keeps and until when.
-        self._stopped_in_view = False
+        # altitude CRUISE keeps once re-armed (None: the old one) and until when.
         self._kept_down: float | None = None
         self._kept_down_until = -math.inf
         self._started_at = math.nan  # time of the first step
@@ -254,11 +253,9 @@ class VpcAvoider:
             self.mode = Mode.CRUISE
             self._passed_reported = False
             self._escape_down = None  # back to the old course
-            if self._stopped_in_view and self._resume_target is not None:
-                self._kept_down = self._resume_target.down
+            if self._kept_down is not None:
                 delay = self.settings.avoidance.altitude_return_delay_s
                 self._kept_down_until = state.time_s + delay
-            self._stopped_in_view = False
             events.append("rearmed")
             side, self._look_side = self._look_side, 0.0
             self._start_look(state, events, side)
@@ -946,7 +943,6 @@ class VpcAvoider:
         # returns to the old course after that.
         limited = _limited(self._view) or _limited(self._abandoned_view)
         still_closing = limited or self._first_seen_aft
-        self._stopped_in_view = limited and event == "stopped"  # (J_OPT ≤ ε)
         self._resume_target = (
             FlightCondition(
                 self._away_heading(state), self._flown_on_down(state), self.hold.forward_speed
@@ -954,6 +950,8 @@ class VpcAvoider:
             if still_closing and self.hold is not None
             else None
         )
+        kept = limited and event == "stopped"  # (J_OPT ≤ ε)
+        self._kept_down = self._resume_target.down if kept and self._resume_target else None
         if limited and event in LOOK_STOPS and self._predicted is not None:
             # the side of the old course the object was last on: the look turns off that
             # course, and the heading flown then (turned away, perhaps half round) says
