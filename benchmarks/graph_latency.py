@@ -245,6 +245,7 @@ def run_resolution(
         while time.monotonic() < deadline and (
             node.count_publishers("vpc/input_stamp") < 1
             or (mocap and node.count_publishers("state") < 1)
+            or (stage_probes and min(map(node.count_publishers, ("detection", "feature"))) < 1)
         ):
             rclpy.spin_once(node, timeout_sec=0.05)
         time.sleep(2.0)  # solver load in vpc_avoider
