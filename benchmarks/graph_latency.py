@@ -13,7 +13,8 @@ detected → projected → commanded, mocap → state) and where the time goes (
 detection → feature), then a machine-readable last line:
 ``latency_p95_ms_640x480=<f> latency_p95_ms_1280x720=<f>``.
 
-Run: ``.venv/bin/python benchmarks/graph_latency.py [--seconds 15]``.
+Run: ``.venv/bin/python benchmarks/graph_latency.py [--seconds 15] [--logs DIR]`` (``--logs``:
+keep the node processes' logs, one file per process and run).
 """
 
 from __future__ import annotations
@@ -182,7 +183,8 @@ def run_resolution(
     frame, on two cores ≈ 1 ms of the p95 at 1280×720, so the latency runs go without."""
     processes = []
     for index, command in enumerate(node_commands(mocap=mocap, composed=composed)):
-        with open(logs / f"process{index}_{width}_{composed}.log", "w") as log:
+        run = f"{width}x{height}_{'composed' if composed else 'separate'}{'_mocap' * mocap}"
+        with open(logs / f"{run}_process{index}.log", "w") as log:
             processes.append(subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT))
     source = None
     try:
@@ -305,6 +307,7 @@ def detector_line(r: dict[str, float]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seconds", type=float, default=15.0)
+    parser.add_argument("--logs", type=Path, help="keep the node processes' logs here")
     parser.add_argument("--source", help=argparse.SUPPRESS)  # WIDTHxHEIGHT: be the source
     parser.add_argument("--mocap", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -321,10 +324,12 @@ def main() -> None:
     }
     p95: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
+        logs = args.logs or Path(tmp)
+        logs.mkdir(parents=True, exist_ok=True)
         for prefix, (layout, composed) in layouts.items():
             for width, height in ((640, 480), (1280, 720)):
                 r = run_resolution(
-                    width, height, args.seconds, Path(tmp), mocap=False, composed=composed
+                    width, height, args.seconds, logs, mocap=False, composed=composed
                 )
                 p95[f"{prefix}latency_p95_ms_{width}x{height}"] = r["p95_ms"]
                 print(
@@ -334,9 +339,7 @@ def main() -> None:
                     flush=True,
                 )
         for width, height in ((640, 480), (1280, 720)):
-            r = run_resolution(
-                width, height, args.seconds, Path(tmp), mocap=True, stage_probes=True
-            )
+            r = run_resolution(width, height, args.seconds, logs, mocap=True, stage_probes=True)
             print(
                 f"keeping up, {width}×{height} at 30 fps + mocap at 100 Hz, with the stage "
                 f"probes: images {r['images']} → detections {r['detections']} → features "

@@ -224,3 +224,14 @@ def test_sphere_projector_rebuilds_the_camera_only_when_the_calibration_changes(
     distorted.d = [-0.1, 0.01, 0.0, 0.0, 0.0]  # only the distortion changed
     node._on_info(camera, distorted)
     assert camera.camera.distortion[0] == -0.1
+
+
+def test_node_outputs_carry_no_middleware_event_handlers(nodes):
+    """Every handler is a waitable the executor walks on every wake-up (common.py): the
+    publishers have none, the subscriptions keep rclpy's incompatible-QoS and -type ones."""
+    for name, node in nodes.items():
+        publishers, subscriptions = list(node.publishers), list(node.subscriptions)
+        assert publishers and subscriptions, name
+        assert all(p.event_handlers == [] for p in publishers), name
+        assert all(len(s.event_handlers) == 2 for s in subscriptions), name
+        assert len(list(node.waitables)) == 2 * len(subscriptions), name

@@ -24,12 +24,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from spherical_vpc_ros.bag.writer import INFINITE, BagWriter
 from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
+    NodeWithoutPublisherEvents,
     diagnostic_array,
     diagnostics_timer,
     guarded,
@@ -129,7 +129,7 @@ class _Recording:
     redelivery_until: float = 0.0  # (steady clock) after a latched re-subscription
 
 
-class BagRecorderNode(Node):
+class BagRecorderNode(NodeWithoutPublisherEvents):
     """Records raw messages of discovered topics."""
 
     def __init__(self) -> None:

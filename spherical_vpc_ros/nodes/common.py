@@ -11,8 +11,10 @@ from typing import Any
 import rclpy
 import rclpy.clock
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
@@ -39,6 +41,25 @@ LATCHED_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
     history=HistoryPolicy.KEEP_LAST,
 )
+
+
+#: No middleware-event handlers on a publisher (see :class:`NodeWithoutPublisherEvents`).
+_NO_PUBLISHER_EVENTS = PublisherEventCallbacks(use_default_callbacks=False)
+
+
+class NodeWithoutPublisherEvents(Node):
+    """An rclpy node whose publishers carry no middleware-event handlers.
+
+    rclpy gives every publisher two by default (incompatible QoS, incompatible type: a
+    logged warning each), and each is a waitable that the single-threaded executor gathers,
+    enters and polls on every wake-up, in Python: the avoider's 13 publishers made 26 of its
+    32 waitables and its idle ``spin_once`` cost 390 µs instead of 160 µs, on every message
+    it receives (``benchmarks/graph_latency.py``; docs/testing.md). Subscriptions keep theirs:
+    a reader is where a mismatch costs the data, and it reports the mismatch on its side."""
+
+    def create_publisher(self, *args: Any, **kwargs: Any) -> Publisher:
+        kwargs.setdefault("event_callbacks", _NO_PUBLISHER_EVENTS)
+        return super().create_publisher(*args, **kwargs)
 
 
 def diagnostic_array(

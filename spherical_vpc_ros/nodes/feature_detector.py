@@ -18,7 +18,6 @@ import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
-from rclpy.node import Node
 from sensor_msgs.msg import Image
 
 from spherical_vpc_ros.core.detection import DetectorSettings, PointDetector
@@ -28,6 +27,7 @@ from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     SENSOR_PUB_QOS,
     SENSOR_QOS,
+    NodeWithoutPublisherEvents,
     assess_health,
     clock_seconds,
     diagnostic_array,
@@ -121,7 +121,7 @@ def detector_specs() -> list[ParamSpec]:
     return dataclass_specs(DetectorSettings(), DOCS, prefix="detector.", skip=("velocities",))
 
 
-class FeatureDetectorNode(Node):
+class FeatureDetectorNode(NodeWithoutPublisherEvents):
     """Thin adapter around :class:`PointDetector`."""
 
     def __init__(self) -> None:

@@ -23,7 +23,7 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool
 
 from spherical_vpc_ros.core.health import HealthMonitor, Level
-from spherical_vpc_ros.nodes.common import LATCHED_QOS, assess_health
+from spherical_vpc_ros.nodes.common import LATCHED_QOS, NodeWithoutPublisherEvents, assess_health
 from spherical_vpc_ros.nodes.params import ParamSpec
 
 #: Lifecycle states ``autostart`` may name.
@@ -42,7 +42,7 @@ MANAGED_SPECS = [
 ]
 
 
-class ManagedCommandNode(LifecycleNode):
+class ManagedCommandNode(NodeWithoutPublisherEvents, LifecycleNode):
     """A lifecycle node whose command output also needs the operator's enable.
 
     Subclasses implement :meth:`_configure` (build, create topics; return them) and

@@ -25,7 +25,6 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from spherical_vpc_ros.core.autopilot import BodyVelocity, normalized_thrust
@@ -36,6 +35,7 @@ from spherical_vpc_ros.core.vehicle import DEFAULT_GRAVITY_MPS2, DEFAULT_MASS_KG
 from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     SENSOR_QOS,
+    NodeWithoutPublisherEvents,
     diagnostic_array,
     diagnostics_timer,
     guarded,
@@ -70,7 +70,7 @@ def _check(values: dict[str, Any]) -> str | None:
     return None
 
 
-class MavlinkBridgeNode(Node):
+class MavlinkBridgeNode(NodeWithoutPublisherEvents):
     """Thin adapter around :class:`MavlinkLink`."""
 
     def __init__(self) -> None:

@@ -30,7 +30,6 @@ import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, Imu, JointState
 from std_msgs.msg import Bool, Float64, String
@@ -43,6 +42,7 @@ from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     LATCHED_QOS,
     SENSOR_PUB_QOS,
+    NodeWithoutPublisherEvents,
     log_startup,
     spin_node,
     unknown_parameters,
@@ -98,7 +98,7 @@ def resolve_scenario(name: str) -> Path:
     return path if path.suffix in (".yaml", ".yml") else default_scenario_dir() / f"{name}.yaml"
 
 
-class SimNode(Node):
+class SimNode(NodeWithoutPublisherEvents):
     """Thin adapter around :class:`spherical_vpc_ros.sim.world.World`."""
 
     def __init__(self) -> None:

@@ -24,7 +24,6 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
-from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Imu
 
 from spherical_vpc_ros.core.camera import CameraModel, mount_rotation
@@ -35,6 +34,7 @@ from spherical_vpc_ros.core.state import FeatureMeasurement
 from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     SENSOR_QOS,
+    NodeWithoutPublisherEvents,
     assess_health,
     clock_seconds,
     diagnostic_array,
@@ -112,7 +112,7 @@ class CameraInput:
         return f"{self.name}/{base}" if self.name else base
 
 
-class SphereProjectorNode(Node):
+class SphereProjectorNode(NodeWithoutPublisherEvents):
     """Thin adapter around the camera model and de-rotation of the core."""
 
     def __init__(self) -> None:

@@ -20,7 +20,6 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from spherical_vpc_ros.core.errors import GeometryError
@@ -31,6 +30,7 @@ from spherical_vpc_ros.nodes.common import (
     COMMAND_QOS,
     SENSOR_PUB_QOS,
     SENSOR_QOS,
+    NodeWithoutPublisherEvents,
     assess_health,
     clock_seconds,
     diagnostic_array,
@@ -101,7 +101,7 @@ def _check_node(values: dict[str, Any]) -> str | None:
     return None
 
 
-class StateEstimatorNode(Node):
+class StateEstimatorNode(NodeWithoutPublisherEvents):
     """Thin adapter around :class:`MocapEstimator`."""
 
     def __init__(self) -> None:
