@@ -76,6 +76,13 @@ MUTATIONS = [
         "        if source.info_key is not None:",
         ("test/test_nodes_fuzz.py",),
     ),
+    Mutation(
+        "publishers_keep_their_event_handlers",
+        f"{PKG}/nodes/common.py",
+        '        kwargs.setdefault("event_callbacks", _NO_PUBLISHER_EVENTS)',
+        "        pass",
+        ("test/test_nodes_fuzz.py",),
+    ),
     # Envelope: objects closing from behind, objects near a pole of the sphere
     Mutation(
         "aft_object_kept_on_its_side",
