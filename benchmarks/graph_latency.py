@@ -89,6 +89,8 @@ def node_commands(*, mocap: bool, composed: bool) -> list[list[str]]:
 
 #: The detector node's per-stage medians (its diagnostics) printed beside the latency.
 DETECTOR_STAGES = ("arrival_lag_ms_p50", "decode_ms_p50", "detect_ms_p50", "publish_ms_p50")
+#: Its counters since it started (warm-up included): where a gap in the commands began.
+DETECTOR_COUNTS = ("frames", "published", "tracks_dropped")
 
 
 def run_source(width: int, height: int, mocap: bool) -> None:
@@ -291,16 +293,17 @@ def run_resolution(
         "mocap": sum(window["start"] <= t < window["stop"] for t in published["mocap"]),
         **counts,
         **stages,
-        **{k: detector_ms(k) for k in DETECTOR_STAGES},
+        **{k: detector_ms(k) for k in DETECTOR_STAGES + DETECTOR_COUNTS},
     }
 
 
 def detector_line(r: dict[str, float]) -> str:
-    """The detector node's own stage medians (its diagnostics)."""
+    """The detector node's own stage medians and counts since its start (its diagnostics)."""
     return (
         f"arrival {r['arrival_lag_ms_p50']:.2f} ms after the stamp, decode "
         f"{r['decode_ms_p50']:.2f}, detect {r['detect_ms_p50']:.2f}, publish "
-        f"{r['publish_ms_p50']:.2f} ms"
+        f"{r['publish_ms_p50']:.2f} ms; since its start {r['frames']:.0f} frames → "
+        f"{r['published']:.0f} detections, {r['tracks_dropped']:.0f} tracks dropped"
     )
 
 
