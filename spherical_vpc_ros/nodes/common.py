@@ -53,9 +53,10 @@ class NodeWithoutPublisherEvents(Node):
     rclpy gives every publisher two by default (incompatible QoS, incompatible type: a
     logged warning each), and each is a waitable that the single-threaded executor gathers,
     enters and polls on every wake-up, in Python: the avoider's 13 publishers made 26 of its
-    32 waitables and its idle ``spin_once`` cost 390 µs instead of 160 µs, on every message
-    it receives (``benchmarks/graph_latency.py``; docs/testing.md). Subscriptions keep theirs:
-    a reader is where a mismatch costs the data, and it reports the mismatch on its side."""
+    32 waitables, and its idle ``spin_once`` costs 189 µs without them against 394 µs with
+    them, on every message it receives (docs/testing.md, "Latency and throughput").
+    Subscriptions keep theirs: a reader is where a mismatch costs the data, and it reports
+    the mismatch on its side."""
 
     def create_publisher(self, *args: Any, **kwargs: Any) -> Publisher:
         kwargs.setdefault("event_callbacks", _NO_PUBLISHER_EVENTS)
