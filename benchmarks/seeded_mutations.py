@@ -820,6 +820,13 @@ MUTATIONS = [
         ("test/test_avoider.py",),
     ),
     Mutation(
+        "return_look_at_cruise_speed",
+        f"{PKG}/core/vpc/avoider.py",
+        "                speed *= a.return_look_speed_ratio",
+        "                pass",
+        ("test/test_avoider.py",),
+    ),
+    Mutation(
         "return_look_away_from_the_objects_side",
         f"{PKG}/core/vpc/avoider.py",
         "        self._look_yaw = wrap_scalar(self.hold.yaw + side * a.return_look_angle)",

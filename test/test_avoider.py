@@ -594,6 +594,28 @@ def test_after_losing_an_object_at_the_edge_the_return_looks_towards_its_side(ga
     assert out.yaw_rate_cmd == pytest.approx(-turn)  # back to the old one
 
 
+@pytest.mark.parametrize("ratio", [0.0, 0.5, 1.0])
+def test_the_return_look_flies_at_its_speed_ratio_and_then_at_the_held_speed(ratio):
+    """While the look turns and holds its heading the forward speed is
+    return_look_speed_ratio × the held one (0: it turns on the spot); once it is done, the
+    held speed again."""
+    avoider = _forward_view_avoider(return_look_speed_ratio=ratio)
+    a = avoider.settings.avoidance
+    t, out = _lost_at_the_edge_and_rearmed(avoider, 25.0)
+    held = avoider.hold.forward_speed
+    assert "return_look" in out.events and held > 0.1
+    assert out.forward_speed_ref == pytest.approx(ratio * held)
+    look, t = a.return_look_angle, t + 0.04
+    reached_at = t
+    while t < reached_at + a.return_look_s - 0.05:
+        out = avoider.step(_state(t, yaw=look), None)
+        assert out.forward_speed_ref == pytest.approx(ratio * held)
+        t += 0.04
+    out = avoider.step(_state(reached_at + a.return_look_s + 0.01, yaw=look), None)
+    assert out.events == ("return_look_done",)
+    assert out.forward_speed_ref == pytest.approx(held)
+
+
 @pytest.mark.parametrize(("yaw_at_loss", "side"), [(0.0, 1.0), (2.6, -1.0), (-2.6, -1.0)])
 def test_the_return_look_turns_to_the_side_of_the_old_course_the_object_was_last_on(
     yaw_at_loss, side

@@ -102,6 +102,14 @@ def test_a_forward_camera_keeps_the_object_in_view_while_avoiding_and_resumes():
         # Lost at a side edge twice, beside the aircraft out of view: the return look turns
         # to the side of the old course the object was last on (its γ alone said the other):
         ("forward_camera", "oblique", 5949),  # 1.4×, was 0.44 m
+        # Kept high after a J_OPT stop, engaged again, lost at a side edge while it closed
+        # slowly from behind, then met during the return look as the aircraft flew on
+        # (and descended back) towards it, below the view: the look turns on the spot
+        # (return_look_speed_ratio):
+        ("forward_camera", "crossing_left", 5009),  # 1.7×, was 0.40 m
+        # A descender from above lost at the top edge: kept by returning to the old
+        # altitude after the loss (keeping the escape altitude through the look met it):
+        ("forward_camera", "descending", 507),  # 2.2×, 0.40 m with the altitude kept
         ("fisheye_rig", "crossing_left", 3),
         ("fisheye_rig", "overtaking", 5),
         ("fisheye_rig", "overtaking", 136),  # 1.3×, J_OPT ≤ ε stop while closing: 0.47 m

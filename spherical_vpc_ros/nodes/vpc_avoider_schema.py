@@ -205,6 +205,14 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         0.0,
         60.0,
     ),
+    "avoidance.return_look_speed_ratio": (
+        "",
+        "forward speed while a look turns and holds its heading (the return look, and the "
+        "look when detections stop at a side edge before the engagement window completes), × "
+        "the held forward speed; 0 = turns on the spot",
+        0.0,
+        1.0,
+    ),
     "avoidance.altitude_return_delay_s": (
         "s",
         "after a J_OPT ≤ ε stop in a view limited in azimuth, CRUISE keeps the altitude "

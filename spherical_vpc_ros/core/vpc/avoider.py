@@ -313,6 +313,8 @@ class VpcAvoider:
         if self._escape_down is None:
             braking = state.time_s < self._brake_until
             speed = self._back_off_speed() if braking else self.hold.forward_speed
+            if self._look_yaw is not None and not braking:  # look before flying on
+                speed *= a.return_look_speed_ratio
             down = self._cruise_down(state)
             target = replace(self.hold, yaw=heading, down=down, forward_speed=speed)
             return self._cruise_output(state, events, target)

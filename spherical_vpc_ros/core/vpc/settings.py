@@ -288,6 +288,12 @@ class AvoidanceSettings:
     # return_look_s at edge_escape_speed_ratio instead (the top-edge look; 0 s: off).
     return_look_angle: float = math.radians(60.0)
     return_look_s: float = 2.0
+    # While a look turns and holds its heading (the return look, and the look when
+    # detections stop at a side edge before the engagement window completes, event
+    # edge_look), the aircraft flies at this fraction of the held forward speed:
+    # a look is for seeing the course before flying it, and the object it looks for was
+    # last seen close on that side (0: turns on the spot; 1: at cruise speed).
+    return_look_speed_ratio: float = 0.0
     # With a view limited in azimuth, J_OPT ≤ ε can come with the object still closing: on
     # a constant bearing inside the view, its σ brought to σ* by its own approach. RESUME
     # flies on at the altitude the engagement reached; after re-arming, CRUISE turns back to
@@ -387,6 +393,12 @@ class AvoidanceSettings:
             "avoidance.return_look_s",
             "≥ 0 s (0: off)",
             self.return_look_s,
+        )
+        _require(
+            0 <= self.return_look_speed_ratio <= 1.0,
+            "avoidance.return_look_speed_ratio",
+            "in [0, 1] (0: the look turns on the spot)",
+            self.return_look_speed_ratio,
         )
         _require(
             0 <= self.altitude_return_delay_s < math.inf,
