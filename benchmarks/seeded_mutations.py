@@ -820,7 +820,7 @@ MUTATIONS = [
         ("test/test_avoider.py",),
     ),
     Mutation(
-        "return_look_at_cruise_speed",
+        "return_look_speed_ratio_ignored",
         f"{PKG}/core/vpc/avoider.py",
         "                speed *= a.return_look_speed_ratio",
         "                pass",

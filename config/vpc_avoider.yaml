@@ -108,8 +108,8 @@ vpc_avoider:
       return_look_angle: 1.047197551
       # how long the return look holds its heading once there, and how long the top-edge look (detections stopped at a limited view's top edge before the engagement window completed) backs off at edge_escape_speed_ratio; 0 = off [s] (range 0 … 60)
       return_look_s: 2.0
-      # forward speed while a look turns and holds its heading (the return look, and the look when detections stop at a side edge before the engagement window completes), × the held forward speed; 0 = turns on the spot (range 0 … 1)
-      return_look_speed_ratio: 0.0
+      # forward speed while a look turns and holds its heading (the return look, and the look when detections stop at a side edge before the engagement window completes), × the held forward speed; 0 = turns on the spot, 1 = at cruise speed (range 0 … 1)
+      return_look_speed_ratio: 1.0
       # after a J_OPT ≤ ε stop in a view limited in azimuth, CRUISE keeps the altitude RESUME flew on at this long after re-arming before returning to the old one; 0 = at once [s] (range 0 … 120)
       altitude_return_delay_s: 5.0
       # after an engagement, an object aft and drifting aft does not engage again

@@ -102,11 +102,9 @@ def test_a_forward_camera_keeps_the_object_in_view_while_avoiding_and_resumes():
         # Lost at a side edge twice, beside the aircraft out of view: the return look turns
         # to the side of the old course the object was last on (its γ alone said the other):
         ("forward_camera", "oblique", 5949),  # 1.4×, was 0.44 m
-        # Kept high after a J_OPT stop, engaged again, lost at a side edge while it closed
-        # slowly from behind, then met during the return look as the aircraft flew on
-        # (and descended back) towards it, below the view: the look turns on the spot
-        # (return_look_speed_ratio):
-        ("forward_camera", "crossing_left", 5009),  # 1.7×, was 0.40 m
+        # Lost at a side edge, dead astern and closing at the re-arm: the return look at
+        # cruise speed keeps it (turning on the spot, return_look_speed_ratio 0: 0.26 m):
+        ("forward_camera", "crossing_left", 1001140),  # 1.25×
         # A descender from above lost at the top edge: kept by returning to the old
         # altitude after the loss (keeping the escape altitude through the look met it):
         ("forward_camera", "descending", 507),  # 2.2×, 0.40 m with the altitude kept
@@ -126,6 +124,20 @@ def test_camera_rigs_keep_the_sphere_on_fast_encounters(rig, class_name, seed):
     assert not m["violated_safety"], (rig, class_name, seed, m["min_range_m"])
     assert m["stop_reason"] is not None  # it resumed
     assert _hold_spans(result.series) <= scenario.vpc.avoidance.max_hold_s + 0.1
+
+
+def test_a_return_look_on_the_spot_keeps_a_crosser_that_closed_from_beside_and_behind():
+    """Kept high after a J_OPT stop, engaged again and lost at a side edge while it closed
+    slowly from behind, 120° off the nose: the return look flown at cruise speed flew into
+    it (0.40 m, the object below the view); turning on the spot keeps it — the trade the
+    default (1) makes the other way (the crosser dead astern above)."""
+    model = dataclasses.replace(MODEL, sensor_modes=("forward_camera",))
+    scenario, params = draw_encounter(model, "crossing_left", 5009)
+    assert params["cpa_no_avoid_m"] < 0.5 and not params["unavoidable"]
+    on_the_spot = scenario.vpc.with_overrides(avoidance={"return_look_speed_ratio": 0.0})
+    m = run_scenario(dataclasses.replace(scenario, vpc=on_the_spot)).metrics
+    assert not m["violated_safety"], m["min_range_m"]
+    assert m["stop_reason"] is not None
 
 
 def test_an_object_back_in_view_after_a_loss_out_of_view_is_engaged_at_once():

@@ -209,7 +209,7 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         "",
         "forward speed while a look turns and holds its heading (the return look, and the "
         "look when detections stop at a side edge before the engagement window completes), × "
-        "the held forward speed; 0 = turns on the spot",
+        "the held forward speed; 0 = turns on the spot, 1 = at cruise speed",
         0.0,
         1.0,
     ),

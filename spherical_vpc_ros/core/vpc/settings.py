@@ -290,10 +290,11 @@ class AvoidanceSettings:
     return_look_s: float = 2.0
     # While a look turns and holds its heading (the return look, and the look when
     # detections stop at a side edge before the engagement window completes, event
-    # edge_look), the aircraft flies at this fraction of the held forward speed:
-    # a look is for seeing the course before flying it, and the object it looks for was
-    # last seen close on that side (0: turns on the spot; 1: at cruise speed).
-    return_look_speed_ratio: float = 0.0
+    # edge_look), the aircraft flies at this fraction of the held forward speed (0: turns
+    # on the spot; 1: at cruise speed). Neither end is safer on the forward-camera draws:
+    # slower keeps an object that closed from beside and behind out of view from being
+    # flown into, faster keeps one dead astern from catching up (docs/math.md, "Stop").
+    return_look_speed_ratio: float = 1.0
     # With a view limited in azimuth, J_OPT ≤ ε can come with the object still closing: on
     # a constant bearing inside the view, its σ brought to σ* by its own approach. RESUME
     # flies on at the altitude the engagement reached; after re-arming, CRUISE turns back to
