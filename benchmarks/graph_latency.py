@@ -126,6 +126,9 @@ def run_source(width: int, height: int, mocap: bool) -> None:
     ):
         rclpy.spin_once(node, timeout_sec=0.05)
     stamps: dict[str, list[float]] = {"images": [], "mocap": []}
+    # Flying on at 0.2 m/s from here: a steady track (a wrap in it, as t % 100 was, is a
+    # jump the estimator rightly rejects as an outlier).
+    start = time.time()
 
     def publish_image() -> None:
         t = time.time()
@@ -149,7 +152,7 @@ def run_source(width: int, height: int, mocap: bool) -> None:
     def publish_mocap() -> None:
         t = time.time()
         pubs["pose"].publish(
-            mocap_to_pose(t, np.array([0.2 * (t % 100), 0.0, -1.0]), 0.0, 0.0, 0.0, "odom")
+            mocap_to_pose(t, np.array([0.2 * (t - start), 0.0, -1.0]), 0.0, 0.0, 0.0, "odom")
         )
         pubs["imu"].publish(imu_from_attitude(0.0, 0.0, 0.0, seconds_to_stamp(t), "base_link"))
         stamps["mocap"].append(t)
