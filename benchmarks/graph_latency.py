@@ -286,7 +286,7 @@ def run_resolution(
         for name, v in stage.items()
     }
 
-    def detector_ms(key: str) -> float:
+    def detector_value(key: str) -> float:
         return float(detector_stages.get(key, "nan"))
 
     return {
@@ -296,7 +296,7 @@ def run_resolution(
         "mocap": sum(window["start"] <= t < window["stop"] for t in published["mocap"]),
         **counts,
         **stages,
-        **{k: detector_ms(k) for k in DETECTOR_STAGES + DETECTOR_COUNTS},
+        **{k: detector_value(k) for k in DETECTOR_STAGES + DETECTOR_COUNTS},
     }
 
 

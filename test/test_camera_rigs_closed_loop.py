@@ -105,7 +105,7 @@ def test_a_forward_camera_keeps_the_object_in_view_while_avoiding_and_resumes():
         # Lost at a side edge, dead astern and closing at the re-arm: the return look at
         # cruise speed keeps it (turning on the spot, return_look_speed_ratio 0: 0.26 m):
         ("forward_camera", "crossing_left", 1001140),  # 1.25×
-        # A descender from above lost at the top edge: kept by returning to the old
+        # A descender from above lost at the view's edge: kept by returning to the old
         # altitude after the loss (keeping the escape altitude through the look met it):
         ("forward_camera", "descending", 507),  # 2.2×, 0.40 m with the altitude kept
         ("fisheye_rig", "crossing_left", 3),
@@ -130,7 +130,7 @@ def test_a_return_look_on_the_spot_keeps_a_crosser_that_closed_from_beside_and_b
     """Kept high after a J_OPT stop, engaged again and lost at a side edge while it closed
     slowly from behind, 120° off the nose: the return look flown at cruise speed flew into
     it (0.40 m, the object below the view); turning on the spot keeps it — the trade the
-    default (1) makes the other way (the crosser dead astern above)."""
+    default (1) makes the other way (crosser 1001140 of the list above, dead astern)."""
     model = dataclasses.replace(MODEL, sensor_modes=("forward_camera",))
     scenario, params = draw_encounter(model, "crossing_left", 5009)
     assert params["cpa_no_avoid_m"] < 0.5 and not params["unavoidable"]
