@@ -819,6 +819,28 @@ MUTATIONS = [
         "            bearing = wrap_scalar(float(self._predicted[1]))",
         ("test/test_avoider.py",),
     ),
+    # The evasion: the object's motion from bearings, and the guard that acts on it
+    Mutation(
+        "object_motion_without_the_likelihood_refinement",
+        f"{PKG}/core/vpc/object_motion.py",
+        "        max_nfev=MAX_EVALUATIONS,",
+        "        max_nfev=1,",
+        ("test/test_object_motion.py",),
+    ),
+    Mutation(
+        "object_motion_paired_with_the_latest_pose",
+        f"{PKG}/core/vpc/object_motion.py",
+        "        pose = self._pose_at(time_s)",
+        "        pose = self._pose_at(self._poses[-1][0]) if self._poses else None",
+        ("test/test_object_motion.py",),
+    ),
+    Mutation(
+        "evasion_never_starts",
+        f"{PKG}/core/vpc/evasion.py",
+        "        if flying_on[0] >= a.evasion_guard_radius_m or when[0] <= 0.0:",
+        "        if True:",
+        ("test/test_evasion.py", "test/test_evasion_closed_loop.py"),
+    ),
     Mutation(
         "return_look_speed_ratio_ignored",
         f"{PKG}/core/vpc/avoider.py",

@@ -132,6 +132,24 @@ vpc_avoider:
       max_compensated_delay_s: 0.5
       # with delay_compensation: the VPC's initial ω_z is eq. (10) on the commands issued plus the estimate's offset from it low-passed with this time constant (the estimate's noise kept out of every solve); 0: the estimate as it is [s] (range 0 … 60)
       yaw_rate_observer_s: 0.5
+      # while engaged, estimate the object's motion from bearings and the aircraft's own motion and evade a predicted pass inside evasion_guard_radius_m
+      evasion: true
+      # a predicted pass (flying on as now) nearer than this starts an evasion [m] (range 0.001 … 100)
+      evasion_guard_radius_m: 0.8
+      # how far ahead the evasion's passes are predicted [s] (range 0.001 … 60)
+      evasion_horizon_s: 6.0
+      # lines of sight of the last this long make the object-motion fit [s] (range 0.1 … 60)
+      evasion_window_s: 3.0
+      # an object-motion fit is used only with its range's relative standard error below this (range 0.001 … 10)
+      evasion_max_range_error_ratio: 0.2
+      # ... and its velocity's standard error below this [m/s] (range 0.001 … 10)
+      evasion_max_velocity_error_mps: 0.1
+      # horizontal speed of an evasion × the model's forward speed (0: it hovers or only climbs or descends) (range 0 … 3)
+      evasion_speed_ratio: 1.0
+      # the time constant of the aircraft's velocity response the evasion planner assumes [s] (range 0 … 10)
+      evasion_response_s: 0.4
+      # 1σ bearing error: the least error an object-motion fit is given [rad] (range 0 … 0.5)
+      evasion_bearing_noise: 0.002617994
       # camera rig coverage (24a): boxes [σ_min, σ_max, γ_min, γ_max, …] in the level frame, 4 numbers a box; [0, π, −π, π] = the whole sphere (no view constraint) [rad]
       coverage: [0.0, 3.141592654, -3.141592654, 3.141592654]
       # cruise/resume heading loop gain [1/s] (range 0.001 … 100)

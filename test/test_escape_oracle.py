@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from spherical_vpc_ros.core.lqri import tilt_compensated_thrust
 from spherical_vpc_ros.nodes.graph import config_dir
 from spherical_vpc_ros.sim.closed_loop import run_scenario, true_state_at
 from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter
@@ -46,7 +47,8 @@ def test_the_best_escape_does_at_least_the_sideways_one_written_out(distance, sp
     """Rolled to the plant's tilt limit with the thrust holding the height, the aircraft
     accelerates sideways at g·tan θ: the best escape reaches at least that miss, and no
     more than the range left when the object reaches the start point plus ½ a t² at the
-    largest acceleration any thrust gives, T_max/m + g — and less than the range at the
+    largest acceleration any thrust flown gives, T/m + g with T the upper bound
+    tilt-compensated at the limit — and less than the range at the
     start, which closes at u before any acceleration has built up."""
     scenario = _head_on(distance, speed)
     best = best_constant_escape(scenario, PlantState(), 0.0, plant=INSTANT)
@@ -54,10 +56,32 @@ def test_the_best_escape_does_at_least_the_sideways_one_written_out(distance, sp
     sideways = _least_range(distance, speed, g * math.tan(INSTANT.max_tilt_rad))
     assert best.min_range_m >= sideways - 2e-3
     assert best.min_range_m < distance - 1e-3  # it closes before any escape tells
-    largest = scenario.vpc.thrust_bounds_n[1] / INSTANT.mass_kg + g
+    tilt = INSTANT.max_tilt_rad  # the largest thrust flown: the upper bound compensated
+    largest = (
+        tilt_compensated_thrust(scenario.vpc.thrust_bounds_n[1], tilt, tilt) / INSTANT.mass_kg + g
+    )
     arrival = distance / speed
     assert best.min_range_m <= 0.5 * largest * arrival**2 + 1e-9
     assert best.tilt_deg == pytest.approx(math.degrees(INSTANT.max_tilt_rad))
+
+
+def test_the_escape_tilts_with_the_vertical_thrust_the_chain_keeps():
+    """An object rising at the hovering aircraft from straight below. The avoider's chain
+    keeps the thrust's vertical part at u_T while tilted (the lateral controller's tilt
+    compensation), so rolled to θ at the upper bound it accelerates sideways at
+    (T_max/m)·tan θ and up at T_max/m − g at once — more than any total thrust inside the
+    bounds gives either way. The best escape reaches at least that motion's miss, written
+    out, with a total thrust above the upper bound."""
+    below = ObjectSpec(position_ned=(0.0, 0.0, 1.0), velocity_ned=(0.0, 0.0, -0.6))
+    scenario = dataclasses.replace(_head_on(1.0, 0.0), object=below)
+    best = best_constant_escape(scenario, PlantState(), 0.0, plant=INSTANT)
+    g, high = INSTANT.gravity_mps2, scenario.vpc.thrust_bounds_n[1]
+    sideways = high / INSTANT.mass_kg * math.tan(INSTANT.max_tilt_rad)
+    up = high / INSTANT.mass_kg - g
+    t = np.linspace(0.0, 1.0 / 0.6 + 1.0, 200_001)
+    written_out = float(np.min(np.hypot(0.5 * sideways * t**2, 1.0 - 0.6 * t + 0.5 * up * t**2)))
+    assert best.min_range_m >= written_out - 2e-3
+    assert best.thrust_n > high
 
 
 def test_an_object_flying_away_is_never_closer_than_at_the_start():

@@ -359,6 +359,62 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         0.0,
         60.0,
     ),
+    "avoidance.evasion": (
+        "",
+        "while engaged, estimate the object's motion from bearings and the aircraft's own "
+        "motion and evade a predicted pass inside evasion_guard_radius_m",
+        None,
+        None,
+    ),
+    "avoidance.evasion_guard_radius_m": (
+        "m",
+        "a predicted pass (flying on as now) nearer than this starts an evasion",
+        1e-3,
+        100.0,
+    ),
+    "avoidance.evasion_horizon_s": (
+        "s",
+        "how far ahead the evasion's passes are predicted",
+        1e-3,
+        60.0,
+    ),
+    "avoidance.evasion_window_s": (
+        "s",
+        "lines of sight of the last this long make the object-motion fit",
+        0.1,
+        60.0,
+    ),
+    "avoidance.evasion_max_range_error_ratio": (
+        "",
+        "an object-motion fit is used only with its range's relative standard error below this",
+        1e-3,
+        10.0,
+    ),
+    "avoidance.evasion_max_velocity_error_mps": (
+        "m/s",
+        "... and its velocity's standard error below this",
+        1e-3,
+        10.0,
+    ),
+    "avoidance.evasion_speed_ratio": (
+        "",
+        "horizontal speed of an evasion × the model's forward speed (0: it hovers or only "
+        "climbs or descends)",
+        0.0,
+        3.0,
+    ),
+    "avoidance.evasion_response_s": (
+        "s",
+        "the time constant of the aircraft's velocity response the evasion planner assumes",
+        0.0,
+        10.0,
+    ),
+    "avoidance.evasion_bearing_noise": (
+        "rad",
+        "1σ bearing error: the least error an object-motion fit is given",
+        0.0,
+        0.5,
+    ),
     "avoidance.coverage": (
         "rad",
         "camera rig coverage (24a): boxes [σ_min, σ_max, γ_min, γ_max, …] in the level frame, "

@@ -351,7 +351,8 @@ def deviation_bounds(
     (horizontally, vertically): speed between r·v and k·v (r = ``edge_escape_speed_ratio``:
     −1 backs off; k = ``lost_edge_speed_ratio`` with a view limited in azimuth, else 1), a
     side-step across the nose at up to q·v (q = ``edge_sidestep_speed_ratio`` with a view
-    limited in azimuth, else 0), heading turned at most ω_max (the yaw-rate bound),
+    limited in azimuth, else 0), heading turned at most ω_max (the yaw-rate bound), an
+    evasion at up to e·v in any direction (e = ``evasion_speed_ratio``, if on),
     vertical speed at most max |v_z|, the vertical acceleration a_z of
     :func:`acceleration_limits` and the horizontal one of
     :func:`horizontal_acceleration_bound` (which the attitude's lag holds back at first),
@@ -359,8 +360,8 @@ def deviation_bounds(
 
     The velocity's difference from the straight flight's, u·e(ψ) + l·e(ψ + π/2) − v·e(0),
     is at most |u − v| + |l| + v·|e(ψ) − e(0)| ≤ (max(1 − r, k − 1) + q)·v +
-    2v·sin(min(ω_max s, π)/2), at most the largest speed plus v, (√(max(1, r², k²) + q²) +
-    1)·v, and at most ∫₀ˢ a_h;
+    2v·sin(min(ω_max s, π)/2) (or (e + 1)·v evading), at most the largest speed plus v,
+    max(√(max(1, r², k²) + q²) + 1, e + 1)·v, and at most ∫₀ˢ a_h;
     vertically at most min(a_z·s, max |v_z|). Each integrated over time (right Riemann
     sums: the integrands never decrease, so the sums are upper bounds)."""
     times = np.atleast_1d(np.asarray(seconds, dtype=float))
@@ -376,7 +377,9 @@ def deviation_bounds(
     flies_sidestep = limited and avoidance.edge_sidestep_s > 0.0
     sidestep = avoidance.edge_sidestep_speed_ratio if flies_sidestep else 0.0
     quickest = avoidance.lost_edge_speed_ratio if limited else 1.0
-    fastest = v * (math.hypot(max(1.0, abs(slowest), quickest), sidestep) + 1.0)
+    # an evasion flies up to e·v in any direction at once: up to (e + 1)·v off the cruise
+    evading = (avoidance.evasion_speed_ratio + 1.0) * v if avoidance.evasion else 0.0
+    fastest = max(v * (math.hypot(max(1.0, abs(slowest), quickest), sidestep) + 1.0), evading)
     omega = max(abs(bounds.yaw_rate_cmd_min), abs(bounds.yaw_rate_cmd_max))
     v_z = max(abs(bounds.v_z_min), abs(bounds.v_z_max))
     _, a_z = acceleration_limits(scenario)
@@ -387,7 +390,7 @@ def deviation_bounds(
         [
             speed_change * _BOUND_STEP_S,
             np.full_like(s, fastest),
-            (max(1.0 - slowest, quickest - 1.0) + sidestep) * v + turned,
+            np.maximum((max(1.0 - slowest, quickest - 1.0) + sidestep) * v + turned, evading),
         ]
     )
     vertical_speed = np.minimum(a_z * s, v_z)

@@ -7,7 +7,9 @@ state at the avoider's first detection, with what the avoider never has — the 
 range and velocity, no sensing delay, attitude commanded straight to the plant — it flies
 the simulated plant with each of a grid of constant commands held to the end: roll and
 pitch tilting the thrust ``tilt`` (the plant's limit, half of it, or level) towards one of
-``directions`` horizontal directions, the thrust at either bound or holding the height. The
+``directions`` horizontal directions, the thrust at either bound or holding the height —
+as the total thrust and as its vertical part (the lateral controller's tilt compensation,
+which the avoider's chain flies). The
 largest least range over the grid is a miss some manoeuvre reaches, so a violation whose
 best escape still breaks the sphere is at the physical limit as far as this search tells;
 one whose best escape keeps it is the avoider's to fix.
@@ -20,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from spherical_vpc_ros.core.lqri import tilt_compensated_thrust
 from spherical_vpc_ros.sim.closed_loop import SimulationResult, first_detection_row, true_state_at
 from spherical_vpc_ros.sim.encounters import closest_approach_time
 from spherical_vpc_ros.sim.plant import PlantCommand, PlantParameters, PlantState, QuadrotorPlant
@@ -86,13 +89,27 @@ def best_constant_escape(
             direction = 2.0 * math.pi * k / directions
             # Pitch up brakes (−sin θ forward), roll right goes right (plant.py).
             pitch, roll = -tilt * math.cos(direction), tilt * math.sin(direction)
-            level = params.mass_kg * params.gravity_mps2 / (math.cos(pitch) * math.cos(roll))
-            for thrust in (low, high, min(max(level, low), high)):
+            for thrust in _thrusts(params, low, high, pitch, roll):
                 command = PlantCommand(thrust, 0.0, pitch, roll)
                 least = _fly(params, start, command, path, wind, scenario.wind.drag_per_s)
                 if least > best.min_range_m:
                     best = Escape(least, math.degrees(direction), math.degrees(tilt), thrust)
     return best
+
+
+def _thrusts(
+    params: PlantParameters, low: float, high: float, pitch: float, roll: float
+) -> list[float]:
+    """The thrusts (N) flown at ``pitch`` and ``roll``: the lower bound, the upper bound and
+    the level hover's, each as the total thrust (the level hover's inside the bounds) and as
+    the vertical part of it — tilt-compensated as the lateral controller compensates the
+    VPC's thrust (core.lqri.tilt_compensated_thrust, with its cap), which the avoider's
+    chain flies — in that order, without repeats."""
+    hover = params.mass_kg * params.gravity_mps2
+    level = hover / (math.cos(pitch) * math.cos(roll))
+    total = (low, high, min(max(level, low), high))
+    vertical = tuple(tilt_compensated_thrust(t, roll, pitch) for t in (low, high, hover))
+    return list(dict.fromkeys(total + vertical))
 
 
 def _fly(

@@ -51,6 +51,7 @@ from spherical_vpc_ros.core.sphere import reduced_feature_rates
 from spherical_vpc_ros.core.state import AircraftState, FeatureMeasurement
 from spherical_vpc_ros.core.vpc.bearing_monitor import BearingMonitor
 from spherical_vpc_ros.core.vpc.delay import DelayCompensator
+from spherical_vpc_ros.core.vpc.evasion import Evasion, EvasionGuard
 from spherical_vpc_ros.core.vpc.reference_choice import (
     WindowSample,
     aft_drift,
@@ -155,6 +156,7 @@ class AvoiderCounters:
     side_escapes: int = 0  # vertical escapes begun at an engagement on an object off the nose
     return_looks: int = 0  # looks towards an object's side before flying the old heading
     brake_looks: int = 0  # back-offs that tilt a forward view up to an object lost over its top
+    evasions: int = 0  # evasions begun: a predicted pass inside the guard radius (evasion)
     events: list[tuple[float, str]] = field(default_factory=list)
 
 
@@ -225,6 +227,11 @@ class VpcAvoider:
         self._delay = DelayCompensator(
             settings.model, a.max_compensated_delay_s, a.yaw_rate_observer_s
         )
+        self._evasion = EvasionGuard(
+            a,
+            settings.model.forward_speed_mps,
+            max(-settings.bounds.v_z_min, settings.bounds.v_z_max),
+        )
 
     # ----------------------------------------------------------------- public API
     def step(self, state: AircraftState, feature: FeatureMeasurement | None) -> AvoiderOutput:
@@ -246,6 +253,7 @@ class VpcAvoider:
         fresh = feature is not None and (
             self._last_feature is None or feature.time_s > self._last_feature.time_s
         )
+        self._evasion.observe(state, feature if fresh else None)
         if (
             self.mode is Mode.RESUME
             and state.time_s - self._stopped_at >= self.settings.avoidance.rearm_delay_s
@@ -283,10 +291,11 @@ class VpcAvoider:
             output = self._cruise_output(state, events, self._resume_target)
         else:
             output = self._cruise(state, events)
-        output = self._with_sidestep(state, output)
+        output = self._with_evasion(state, self._with_sidestep(state, output))
         self._last_time = state.time_s
         self.last_output = output
         self._delay.record(state, output.thrust_n, output.yaw_rate_cmd)
+        self.counters.evasions = self._evasion.count
         for event in output.events:
             self.counters.events.append((state.time_s, event))
         return output
@@ -482,6 +491,33 @@ class VpcAvoider:
                 self._early_side = True
                 events.append("side_escape_started")
         return feature.time_s - self._window[0][0] >= self.settings.avoidance.engage_window_s
+
+    def _with_evasion(self, state: AircraftState, output: AvoiderOutput) -> AvoiderOutput:
+        """``output`` with the evasion's velocity and altitude while one is flown (begun
+        only while engaged, core.vpc.evasion); the mode's yaw-rate command is kept."""
+        events: list[str] = []
+        engaged = self.mode in (Mode.AVOID, Mode.HOLD)
+        evasion = self._evasion.update(state, engaged, self._altitude_band(), events)
+        if evasion is None:
+            return replace(output, events=output.events + tuple(events)) if events else output
+        return self._evasion_output(state, output, evasion, events)
+
+    def _evasion_output(
+        self, state: AircraftState, output: AvoiderOutput, evasion: Evasion, events: list[str]
+    ) -> AvoiderOutput:
+        """The evasion's world velocity in the level frame, its altitude with the stiff
+        vertical loop, and ``output``'s yaw-rate command."""
+        c, s = math.cos(state.yaw), math.sin(state.yaw)
+        north, east = float(evasion.velocity[0]), float(evasion.velocity[1])
+        vertical = self._stiff_altitude_hold(state, evasion.down)
+        return replace(
+            output,
+            thrust_n=vertical.thrust_n,
+            forward_speed_ref=c * north + s * east,
+            lateral_speed_ref=-s * north + c * east,
+            v_down_ref=vertical.v_down_ref,
+            events=output.events + tuple(events),
+        )
 
     def _start_sidestep(self, feature: FeatureMeasurement, events: list[str]) -> None:
         """An edge entry at a side edge: step sideways away from the object.

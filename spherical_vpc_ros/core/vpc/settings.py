@@ -322,6 +322,25 @@ class AvoidanceSettings:
     # differentiated) does not reach every solve while a lasting offset (another yaw
     # damping, a yaw disturbance) still does. 0: the estimate as it is.
     yaw_rate_observer_s: float = 0.5
+    # Evasion (core.vpc.object_motion, core.vpc.evasion): while engaged, the object's
+    # position and velocity are estimated from the lines of sight of the last
+    # evasion_window_s and the aircraft's own motion (bearings only). When that estimate is
+    # good in range (observable only through the aircraft's own manoeuvre) to
+    # evasion_max_range_error_ratio and in velocity to evasion_max_velocity_error_mps —
+    # its errors no smaller than evasion_bearing_noise gives — and predicts
+    # that, flying on as it flies now, the aircraft passes within evasion_guard_radius_m
+    # in the next evasion_horizon_s, it flies the velocity predicted to keep the object
+    # furthest away — at evasion_speed_ratio × cruise speed in one of 16 directions or
+    # hovering, level, climbing or descending — until that closest approach has passed.
+    evasion: bool = True
+    evasion_guard_radius_m: float = 0.8
+    evasion_horizon_s: float = 6.0
+    evasion_window_s: float = 3.0
+    evasion_max_range_error_ratio: float = 0.2  # the range's relative error (object_motion)
+    evasion_max_velocity_error_mps: float = 0.1
+    evasion_speed_ratio: float = 1.0
+    evasion_response_s: float = 0.4  # the aircraft's velocity response the planner assumes
+    evasion_bearing_noise: float = math.radians(0.15)  # 1σ, the least error a fit is given
     # Sensor coverage (24a): level-frame boxes [σ_min, σ_max, γ_min, γ_max] (rad, 4 numbers
     # per box, see core.coverage) the camera rig sees; the prediction's σ, γ are bounded to
     # the box that holds the feature and s* is kept inside it. The default box is the whole
@@ -448,6 +467,33 @@ class AvoidanceSettings:
             "avoidance.lost_edge_speed_ratio",
             "[1, 3] (a multiple of the cruise speed)",
             self.lost_edge_speed_ratio,
+        )
+        for name, low in (
+            ("evasion_guard_radius_m", 0.0),
+            ("evasion_horizon_s", 0.0),
+            ("evasion_window_s", 0.0),
+            ("evasion_max_velocity_error_mps", 0.0),
+            ("evasion_max_range_error_ratio", 0.0),
+        ):
+            value = getattr(self, name)
+            _require(low < value < math.inf, f"avoidance.{name}", "> 0, finite", value)
+        _require(
+            0 <= self.evasion_speed_ratio <= 3.0,
+            "avoidance.evasion_speed_ratio",
+            "[0, 3] (a multiple of the cruise speed)",
+            self.evasion_speed_ratio,
+        )
+        _require(
+            0 <= self.evasion_bearing_noise < math.pi,
+            "avoidance.evasion_bearing_noise",
+            "[0, π) rad",
+            self.evasion_bearing_noise,
+        )
+        _require(
+            0 <= self.evasion_response_s < math.inf,
+            "avoidance.evasion_response_s",
+            "≥ 0 s",
+            self.evasion_response_s,
         )
         from spherical_vpc_ros.core.coverage import boxes_from_flat  # (imports the camera)
 

@@ -1,0 +1,58 @@
+"""Closed loop: objects first seen only a few seconds out (time to collision 4–8 s, the
+whole sphere seen) that the spiral alone let through are evaded on their estimated
+motion (issue: avoidance envelope; core.vpc.evasion)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from spherical_vpc_ros.nodes.graph import config_dir
+from spherical_vpc_ros.sim.closed_loop import run_scenario
+from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter
+from spherical_vpc_ros.sim.scenario import Scenario
+
+#: The campaign model with the collision 4–8 s ahead (objects 0.4–6 m away, median 2 m).
+LATE = dataclasses.replace(
+    EncounterModel.from_yaml(config_dir() / "encounters.yaml"), time_to_collision_s=(4.0, 8.0)
+)
+#: Violations of the 4–8 s campaign (`--seed 0`) before the evasion, with their miss then.
+BROKEN_BEFORE = [
+    ("climbing", 152),  # 1.8×, from below and behind on a near-constant bearing: 0.21 m
+    ("descending", 43),  # 2.2×: 0.31 m
+    ("crossing_right", 298),  # 0.3×: 0.45 m
+    ("oblique", 221),  # 1.8×: 0.37 m
+    ("static", 359),  # 1.5 s from the sphere when first seen: 0.48 m
+    ("crossing_left", 137),  # 2.7×: 0.495 m
+    ("head_on", 644),  # 2.9×: 0.45 m
+]
+
+
+def _without_evasion(scenario: Scenario) -> Scenario:
+    avoidance = dataclasses.replace(scenario.vpc.avoidance, evasion=False)
+    return dataclasses.replace(
+        scenario, vpc=dataclasses.replace(scenario.vpc, avoidance=avoidance)
+    )
+
+
+@pytest.mark.parametrize(("class_name", "seed"), BROKEN_BEFORE)
+def test_an_object_first_seen_a_few_seconds_out_is_evaded_and_the_course_resumed(class_name, seed):
+    scenario, params = draw_encounter(LATE, class_name, seed)
+    assert params["cpa_no_avoid_m"] < 0.5 and not params["unavoidable"]
+    result = run_scenario(scenario)
+    m = result.metrics
+    assert not m["violated_safety"], (class_name, seed, m["min_range_m"])
+    assert m["stop_reason"] is not None  # it resumed
+    assert any(name == "evasion" for _, name in result.events)
+    floor = scenario.vpc.avoidance.min_altitude_m
+    assert float(-result.series["down"].max()) > floor - 0.05
+
+
+def test_without_the_evasion_most_of_them_break_the_sphere():
+    """The guard is what keeps them: with it off, at least five of the seven fail again."""
+    broken = 0
+    for class_name, seed in BROKEN_BEFORE:
+        scenario, _ = draw_encounter(LATE, class_name, seed)
+        broken += run_scenario(_without_evasion(scenario)).metrics["violated_safety"]
+    assert broken >= 5
