@@ -129,10 +129,11 @@ def _forward_camera(scenario):
     )
 
 
-def _close_head_on(speed_ratio: float = -1.0, sidestep_ratio: float = 1.5):
+def _close_head_on(speed_ratio: float = -1.0, sidestep_ratio: float = 1.5, evasion: bool = False):
     """An object 0.6 m ahead closing at 0.8 m/s; the aircraft level at 0.2 m/s along x,
     backing off at ``speed_ratio`` and (seen by the virtual point) never side-stepping —
-    with ``_forward_camera`` at ``sidestep_ratio`` × cruise speed."""
+    with ``_forward_camera`` at ``sidestep_ratio`` × cruise speed; the evasion off unless
+    ``evasion``."""
     scenario, _ = draw_encounter(MODEL, "head_on", 3)
     return dataclasses.replace(
         scenario,
@@ -146,6 +147,7 @@ def _close_head_on(speed_ratio: float = -1.0, sidestep_ratio: float = 1.5):
                 scenario.vpc.avoidance,
                 edge_escape_speed_ratio=speed_ratio,
                 edge_sidestep_speed_ratio=sidestep_ratio,
+                evasion=evasion,
             ),
         ),
     )
@@ -224,6 +226,23 @@ def test_an_object_detected_at_the_sphere_closing_fast_is_unavoidable():
     virtual = _close_head_on()
     assert is_unavoidable(virtual, straight_detection_state(virtual, virtual.sensor.delay_s))
     assert not is_unavoidable(close, straight_detection_state(close, close.sensor.delay_s))
+
+
+def test_the_reach_bound_counts_the_evasion_s_speed():
+    """An evasion flies e·v (e = evasion_speed_ratio) in any direction at once: up to
+    (e + 1)·v off the straight flight. With the speed held and no side-step only turning
+    moved the aircraft off before; with the evasion on the bound is the lagged horizontal
+    reach capped at 2v (e = 1), written out, and the escape comes sooner."""
+    held = _close_head_on(speed_ratio=1.0, sidestep_ratio=0.0)
+    evading = _close_head_on(speed_ratio=1.0, sidestep_ratio=0.0, evasion=True)
+    _, a_z = acceleration_limits(evading)
+    tilt0 = cruise_tilt_bound(evading)
+    t = np.linspace(0.01, 2.0, 200)
+    written = np.hypot(_lagged_horizontal(evading, 2 * 0.2, t, tilt0), _ramp(0.4, a_z, t))
+    bound = deviation_bound(evading, t)
+    assert np.all(bound >= written - 1e-6) and np.all(bound <= written + 2e-3)
+    assert np.all(bound >= deviation_bound(held, t) - 1e-12)
+    assert escape_time(evading, 0.0) < escape_time(held, 0.0) - 0.05
 
 
 def _plant_speed_changes(scenario, commands, tilt0: float, dt: float = 0.002) -> np.ndarray:
