@@ -146,11 +146,12 @@ def test_scenario_files_refuse_unknown_keys(tmp_path: Path):
 def test_position_rule_flies_into_the_oblique_crossing_object_and_los_rate_does_not():
     """README claim: on the 0.2 m/s oblique crossing (fig. 8), the paper's position rule
     turns into the object's path (inside the 0.5 m sphere); the line-of-sight-rate rule
-    keeps clear by more than a metre."""
+    keeps clear by more than a metre. The side rule alone: the evasion off (it would catch
+    the position rule's turn, 1.21 m)."""
     scenario = load_scenario(SCENARIOS / "fig8_oblique_v020.yaml")
     ranges = {}
     for rule in ("position", "los_rate"):
-        vpc = scenario.vpc.with_overrides(avoidance={"side_selection": rule})
+        vpc = scenario.vpc.with_overrides(avoidance={"side_selection": rule, "evasion": False})
         _solvers.setdefault(vpc, VpcSolver(vpc))
         ranges[rule] = run_scenario(replace(scenario, vpc=vpc), solver=_solvers[vpc]).metrics[
             "min_range_m"

@@ -60,8 +60,9 @@ def test_objects_first_seen_a_few_seconds_out_are_kept_by_the_side_escape(class_
     kept = run_scenario(scenario).metrics
     assert not kept["violated_safety"], f"min range {kept['min_range_m']:.2f} m"
     assert kept["min_range_m"] > 0.8
-    off = _with_avoidance(scenario, side_escape_bearing=math.pi)
-    assert run_scenario(off).metrics["min_range_m"] < 0.3  # the spiral alone: met
+    # the spiral alone (no side escape, and no evasion, which keeps them too: 0.88, 0.92 m)
+    off = _with_avoidance(scenario, side_escape_bearing=math.pi, evasion=False)
+    assert run_scenario(off).metrics["min_range_m"] < 0.3
 
 
 @pytest.mark.parametrize("seed", [286, 430])
