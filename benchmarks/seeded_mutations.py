@@ -842,6 +842,13 @@ MUTATIONS = [
         ("test/test_evasion.py", "test/test_evasion_closed_loop.py"),
     ),
     Mutation(
+        "evasion_not_while_resuming",
+        f"{PKG}/core/vpc/avoider.py",
+        "        watching = self.mode in (Mode.AVOID, Mode.HOLD, Mode.RESUME)",
+        "        watching = self.mode in (Mode.AVOID, Mode.HOLD)",
+        ("test/test_evasion_closed_loop.py",),
+    ),
+    Mutation(
         "return_look_speed_ratio_ignored",
         f"{PKG}/core/vpc/avoider.py",
         "                speed *= a.return_look_speed_ratio",

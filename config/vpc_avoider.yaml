@@ -132,7 +132,7 @@ vpc_avoider:
       max_compensated_delay_s: 0.5
       # with delay_compensation: the VPC's initial ω_z is eq. (10) on the commands issued plus the estimate's offset from it low-passed with this time constant (the estimate's noise kept out of every solve); 0: the estimate as it is [s] (range 0 … 60)
       yaw_rate_observer_s: 0.5
-      # while engaged, estimate the object's motion from bearings and the aircraft's own motion and evade a predicted pass inside evasion_guard_radius_m
+      # while engaged or resuming, estimate the object's motion from bearings and the aircraft's own motion and evade a predicted pass inside evasion_guard_radius_m
       evasion: true
       # a predicted pass (flying on as now) nearer than this starts an evasion [m] (range 0.001 … 100)
       evasion_guard_radius_m: 0.8

@@ -56,3 +56,23 @@ def test_without_the_evasion_most_of_them_break_the_sphere():
         scenario, _ = draw_encounter(LATE, class_name, seed)
         broken += run_scenario(_without_evasion(scenario)).metrics["violated_safety"]
     assert broken >= 5
+
+
+#: The fisheye-rig campaign model (two 200° fisheyes, ahead and astern).
+FISHEYE = dataclasses.replace(
+    EncounterModel.from_yaml(config_dir() / "encounters.yaml"), sensor_modes=("fisheye_rig",)
+)
+
+
+def test_an_object_still_close_when_the_engagement_times_out_is_evaded_while_resuming():
+    """Fisheye campaign encounter 1089 (crossing left at 1.16×): the aircraft flew beside
+    the object until the 30 s bound, then RESUME's descent to the old altitude flew into it
+    (0.28 m) while the guard watched only AVOID and HOLD. It now guards RESUME too."""
+    scenario, params = draw_encounter(FISHEYE, "crossing_left", 1089)
+    assert params["cpa_no_avoid_m"] < 0.5
+    result = run_scenario(scenario)
+    m = result.metrics
+    assert m["stop_reason"] == "stopped_timeout"
+    stopped = next(t for t, name in result.events if name == "stopped_timeout")
+    assert any(name == "evasion" and t > stopped for t, name in result.events)
+    assert not m["violated_safety"], m["min_range_m"]

@@ -361,8 +361,8 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     ),
     "avoidance.evasion": (
         "",
-        "while engaged, estimate the object's motion from bearings and the aircraft's own "
-        "motion and evade a predicted pass inside evasion_guard_radius_m",
+        "while engaged or resuming, estimate the object's motion from bearings and the "
+        "aircraft's own motion and evade a predicted pass inside evasion_guard_radius_m",
         None,
         None,
     ),

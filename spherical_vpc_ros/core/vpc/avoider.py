@@ -494,10 +494,12 @@ class VpcAvoider:
 
     def _with_evasion(self, state: AircraftState, output: AvoiderOutput) -> AvoiderOutput:
         """``output`` with the evasion's velocity and altitude while one is flown (begun
-        only while engaged, core.vpc.evasion); the mode's yaw-rate command is kept."""
+        only while engaged or resuming, core.vpc.evasion: RESUME's way back to the old
+        altitude and course can cross an object still close); the mode's yaw-rate command
+        is kept."""
         events: list[str] = []
-        engaged = self.mode in (Mode.AVOID, Mode.HOLD)
-        evasion = self._evasion.update(state, engaged, self._altitude_band(), events)
+        watching = self.mode in (Mode.AVOID, Mode.HOLD, Mode.RESUME)
+        evasion = self._evasion.update(state, watching, self._altitude_band(), events)
         if evasion is None:
             return replace(output, events=output.events + tuple(events)) if events else output
         return self._evasion_output(state, output, evasion, events)

@@ -115,9 +115,9 @@ def world_velocity(state: AircraftState) -> np.ndarray:
 
 
 class EvasionGuard:
-    """Watches the estimated object motion while the avoider is engaged and, on a
-    predicted pass inside ``evasion_guard_radius_m``, holds an :class:`Evasion` until its
-    closest approach has passed (AvoidanceSettings, "Evasion")."""
+    """Watches the estimated object motion while the avoider is engaged or resuming and,
+    on a predicted pass inside ``evasion_guard_radius_m``, holds an :class:`Evasion` until
+    its closest approach has passed (AvoidanceSettings, "Evasion")."""
 
     def __init__(self, settings: AvoidanceSettings, cruise_speed_mps: float, v_z_max: float):
         self.settings = settings
@@ -137,16 +137,16 @@ class EvasionGuard:
             self.motion.add_feature(feature.time_s, feature.sigma, feature.gamma)
 
     def update(
-        self, state: AircraftState, engaged: bool, band: tuple[float, float], events: list[str]
+        self, state: AircraftState, watching: bool, band: tuple[float, float], events: list[str]
     ) -> Evasion | None:
         """The evasion to fly now (None: none). One ends RELEASE_AFTER_S past its
-        predicted closest approach; a new one begins only while ``engaged``, inside the
-        altitude ``band`` [floor, ceiling] (m)."""
+        predicted closest approach; a new one begins only while ``watching`` (the avoider
+        engaged or resuming), inside the altitude ``band`` [floor, ceiling] (m)."""
         if self.active is not None and state.time_s >= self.active.until_s:
             self.active = None
             events.append("evasion_ended")
         due = state.time_s >= self._next_check_s
-        if self.active is None and engaged and self.settings.evasion and due:
+        if self.active is None and watching and self.settings.evasion and due:
             self._next_check_s = state.time_s + CHECK_EVERY_S
             self.active = self._plan(state, band)
             if self.active is not None:

@@ -322,8 +322,8 @@ class AvoidanceSettings:
     # differentiated) does not reach every solve while a lasting offset (another yaw
     # damping, a yaw disturbance) still does. 0: the estimate as it is.
     yaw_rate_observer_s: float = 0.5
-    # Evasion (core.vpc.object_motion, core.vpc.evasion): while engaged, the object's
-    # position and velocity are estimated from the lines of sight of the last
+    # Evasion (core.vpc.object_motion, core.vpc.evasion): while engaged or resuming, the
+    # object's position and velocity are estimated from the lines of sight of the last
     # evasion_window_s and the aircraft's own motion (bearings only). When that estimate is
     # good in range (observable only through the aircraft's own manoeuvre) to
     # evasion_max_range_error_ratio and in velocity to evasion_max_velocity_error_mps —
