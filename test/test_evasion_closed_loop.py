@@ -13,10 +13,10 @@ from spherical_vpc_ros.sim.closed_loop import run_scenario
 from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter
 from spherical_vpc_ros.sim.scenario import Scenario
 
+#: The campaign's encounter model (config/encounters.yaml).
+CAMPAIGN = EncounterModel.from_yaml(config_dir() / "encounters.yaml")
 #: The campaign model with the collision 4–8 s ahead (objects 0.4–6 m away, median 2 m).
-LATE = dataclasses.replace(
-    EncounterModel.from_yaml(config_dir() / "encounters.yaml"), time_to_collision_s=(4.0, 8.0)
-)
+LATE = dataclasses.replace(CAMPAIGN, time_to_collision_s=(4.0, 8.0))
 #: Violations of the 4–8 s campaign (`--seed 0`) before the evasion, with their miss then.
 BROKEN_BEFORE = [
     ("climbing", 152),  # 1.8×, from below and behind on a near-constant bearing: 0.21 m
@@ -59,9 +59,7 @@ def test_without_the_evasion_most_of_them_break_the_sphere():
 
 
 #: The fisheye-rig campaign model (two 200° fisheyes, ahead and astern).
-FISHEYE = dataclasses.replace(
-    EncounterModel.from_yaml(config_dir() / "encounters.yaml"), sensor_modes=("fisheye_rig",)
-)
+FISHEYE = dataclasses.replace(CAMPAIGN, sensor_modes=("fisheye_rig",))
 
 
 def test_an_object_still_close_when_the_engagement_times_out_is_evaded_while_resuming():
