@@ -1,12 +1,18 @@
-"""A node process stops cleanly (exit 0) when SIGINT's shutdown races a message take."""
+"""A node process stops cleanly (exit 0) when SIGINT's shutdown races a message take, and
+the launcher escalates (SIGTERM, SIGKILL) for one that does not stop."""
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 from ros_helpers import ros_env
+
+from spherical_vpc_ros.nodes.launcher import STACK_DUMP_WAIT_S, Graph
 
 # A node whose callback raises as rclpy's take does when the context is torn down under it:
 # with the shutdown under way (another thread, as SIGINT's handler) it is a clean stop;
@@ -45,3 +51,58 @@ def test_an_error_during_shutdown_is_a_clean_stop_and_otherwise_not(mode, expect
     assert result.returncode == expected, result.stderr[-2000:]
     if expected:
         assert "Unable to convert" in result.stderr
+
+
+# A process that ignores the first ``ignored`` stop signals (SIGINT, then SIGTERM) and
+# exits 0 on the next; SIGUSR1 dumps its stacks (as spin_nodes registers).
+STUBBORN = """
+import faulthandler, signal, sys, time
+faulthandler.register(signal.SIGUSR1, all_threads=True)
+ignored = int(sys.argv[1])
+seen = []
+def on_stop(signum, frame):
+    seen.append(signum)
+    if len(seen) > ignored:
+        sys.exit(0)
+signal.signal(signal.SIGINT, on_stop)
+signal.signal(signal.SIGTERM, on_stop)
+print("ready", flush=True)
+while True:
+    time.sleep(0.01)
+"""
+
+
+def _started(tmp_path, ignored: int) -> tuple[Graph, Path]:
+    graph = Graph([], tmp_path)
+    log = tmp_path / "stubborn.log"
+    with log.open("w") as out:
+        graph.processes["stubborn"] = subprocess.Popen(
+            [sys.executable, "-c", STUBBORN, str(ignored)], stdout=out, stderr=subprocess.STDOUT
+        )
+    deadline = time.monotonic() + 30.0
+    while "ready" not in log.read_text():
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    return graph, log
+
+
+@pytest.mark.parametrize(
+    ("ignored", "code", "escalated"),
+    [
+        (0, 0, None),  # stops on SIGINT
+        (1, 0, "SIGTERM"),  # missed SIGINT: SIGTERM after the grace stops it
+        (2, -signal.SIGKILL, "SIGKILL"),  # ignores both: stacks asked for, then killed
+    ],
+)
+def test_the_launcher_escalates_a_node_that_does_not_stop(tmp_path, ignored, code, escalated):
+    """As ros2 launch: SIGINT, SIGTERM after sigterm_timeout_s, SIGKILL after
+    sigkill_timeout_s — before it, SIGUSR1 for the stacks, which land in the node's log."""
+    graph, log = _started(tmp_path, ignored)
+    started = time.monotonic()
+    codes = graph.stop(sigterm_timeout_s=1.0, sigkill_timeout_s=1.0)
+    took = time.monotonic() - started
+    assert codes == {"stubborn": code}
+    assert graph.escalated.get("stubborn") == escalated
+    assert took < 1.0 + 1.0 + STACK_DUMP_WAIT_S + 2.0
+    if escalated == "SIGKILL":
+        assert "most recent call first" in log.read_text()  # faulthandler's stack dump

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import difflib
+import faulthandler
 import importlib
+import signal
 import time
 from collections.abc import Callable, Mapping, MutableMapping, Sequence
 from typing import Any
@@ -149,8 +151,11 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
 def spin_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None) -> int:
     """Several nodes in one process on one single-threaded executor (ROS 2 composition).
 
-    Returns the exit code: 0 on SIGINT, 1 when a node refuses its configuration at start.
+    Returns the exit code: 0 on SIGINT or SIGTERM, 1 when a node refuses its configuration
+    at start. SIGUSR1 writes every thread's Python stack to stderr (``faulthandler``): the
+    launcher asks for them before it kills a node that would not stop.
     """
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=args)
     nodes: list[Node] = []
     code = 0

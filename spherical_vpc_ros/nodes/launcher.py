@@ -18,6 +18,7 @@ or ``--duration`` seconds, then stops every node and exits 0 if none died:
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -36,6 +37,15 @@ from spherical_vpc_ros.nodes.graph import (
 )
 from spherical_vpc_ros.sim.scenario import load_scenario
 
+#: Seconds a node has to stop after SIGINT before it gets SIGTERM, and after SIGTERM
+#: before SIGKILL (``ros2 launch``'s sigterm_timeout and sigkill_timeout, 5 s each).
+SIGTERM_TIMEOUT_S = 5.0
+SIGKILL_TIMEOUT_S = 5.0
+#: The recorder's grace after SIGINT: closing a long bag (its summary and index) takes time.
+RECORDER_SIGTERM_TIMEOUT_S = 30.0
+#: Seconds given to a node asked for its stacks (SIGUSR1) before SIGKILL.
+STACK_DUMP_WAIT_S = 1.0
+
 
 class Graph:
     """The running processes."""
@@ -45,6 +55,7 @@ class Graph:
         self.log_dir = log_dir
         self.processes: dict[str, subprocess.Popen] = {}
         self.died: dict[str, int] = {}
+        self.escalated: dict[str, str] = {}  # node → the signal stop() had to escalate to
 
     def start(self) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -64,23 +75,56 @@ class Graph:
             if code is not None and name not in self.died:
                 self.died[name] = code
 
-    def stop(self, timeout_s: float = 15.0) -> dict[str, int]:
-        """SIGINT every node (recorder last), then SIGKILL what is left; exit codes."""
+    def stop(
+        self,
+        sigterm_timeout_s: float = SIGTERM_TIMEOUT_S,
+        sigkill_timeout_s: float = SIGKILL_TIMEOUT_S,
+    ) -> dict[str, int]:
+        """Stop every node, the recorder last (so the bag is complete); exit codes.
+
+        As ``ros2 launch`` does: SIGINT, then SIGTERM to a node still running
+        ``sigterm_timeout_s`` later (the recorder, which may be closing a long bag, gets
+        RECORDER_SIGTERM_TIMEOUT_S), then SIGKILL ``sigkill_timeout_s`` after that — first
+        asking it for its threads' stacks (SIGUSR1: ``faulthandler``, into its log). Each
+        escalation is printed and kept in ``escalated`` (node → the last signal sent)."""
         order = [n for n in self.processes if n != "bag_recorder"] + [
             n for n in self.processes if n == "bag_recorder"
         ]
         codes: dict[str, int] = {}
         for group in (order[:-1], order[-1:]):
-            for name in group:
-                if self.processes[name].poll() is None:
-                    self.processes[name].send_signal(signal.SIGINT)
-            for name in group:
-                try:
-                    codes[name] = self.processes[name].wait(timeout=timeout_s)
-                except subprocess.TimeoutExpired:
-                    self.processes[name].kill()
-                    codes[name] = self.processes[name].wait()
+            running = [n for n in group if self.processes[n].poll() is None]
+            for name in running:
+                self.processes[name].send_signal(signal.SIGINT)
+            grace = RECORDER_SIGTERM_TIMEOUT_S if group == ["bag_recorder"] else sigterm_timeout_s
+            left = self._wait(group, grace, codes)
+            self._escalate(left, signal.SIGTERM, f"{grace:g} s after SIGINT")
+            left = self._wait(left, sigkill_timeout_s, codes)
+            for name in left:
+                self.processes[name].send_signal(signal.SIGUSR1)  # its stacks, to its log
+            time.sleep(STACK_DUMP_WAIT_S if left else 0.0)
+            self._escalate(left, signal.SIGKILL, f"{sigkill_timeout_s:g} s after SIGTERM")
+            self._wait(left, None, codes)
         return codes
+
+    def _wait(self, names: list[str], timeout_s: float | None, codes: dict[str, int]) -> list[str]:
+        """Wait up to ``timeout_s`` in all (None: for ever) for ``names`` to exit, keeping
+        their exit codes; the names still running."""
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        for name in names:
+            remaining = None if deadline is None else max(0.0, deadline - time.monotonic())
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                codes[name] = self.processes[name].wait(timeout=remaining)
+        return [name for name in names if name not in codes]
+
+    def _escalate(self, names: list[str], sig: signal.Signals, why: str) -> None:
+        for name in names:
+            print(
+                f"warning: {name} still running {why}: sending {sig.name} (see its log)",
+                file=sys.stderr,
+                flush=True,
+            )
+            self.processes[name].send_signal(sig)
+            self.escalated[name] = sig.name
 
 
 def wait_for_done(timeout_s: float, graph: Graph) -> bool:
@@ -143,7 +187,10 @@ def run_onboard(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         pass
     codes = graph.stop()
-    print(f"profile {args.profile} ran {time.monotonic() - started:.1f} s; exit codes {codes}")
+    print(
+        f"profile {args.profile} ran {time.monotonic() - started:.1f} s; exit codes {codes}"
+        + (f"; stopped only by {graph.escalated}" if graph.escalated else "")
+    )
     if graph.died:
         print(f"nodes that died: {graph.died} (see {out / 'logs'})", file=sys.stderr)
         return 1
@@ -183,7 +230,10 @@ def run(args: argparse.Namespace) -> int:
     codes = graph.stop()
     wall = time.monotonic() - started
     died = {n: c for n, c in graph.died.items()}
-    print(f"graph ran {wall:.1f} s; scenario finished: {finished}; exit codes {codes}")
+    print(
+        f"graph ran {wall:.1f} s; scenario finished: {finished}; exit codes {codes}"
+        + (f"; stopped only by {graph.escalated}" if graph.escalated else "")
+    )
     if died:
         print(f"nodes that died: {died} (see {out / 'logs'})", file=sys.stderr)
     unclean = {n: c for n, c in codes.items() if c != 0 and n not in died}
