@@ -38,8 +38,9 @@ from spherical_vpc_ros.nodes.graph import (
 from spherical_vpc_ros.sim.scenario import load_scenario
 
 #: Seconds a node has to stop after SIGINT before it gets SIGTERM, and after SIGTERM
-#: before SIGKILL (``ros2 launch``'s sigterm_timeout and sigkill_timeout, 5 s each).
-SIGTERM_TIMEOUT_S = 5.0
+#: before SIGKILL (``ros2 launch``'s sigterm_timeout and sigkill_timeout, 5 s each; the
+#: first is longer here: a node's teardown on a loaded two-core machine must not be cut).
+SIGTERM_TIMEOUT_S = 10.0
 SIGKILL_TIMEOUT_S = 5.0
 #: The recorder's grace after SIGINT: closing a long bag (its summary and index) takes time.
 RECORDER_SIGTERM_TIMEOUT_S = 30.0
