@@ -849,6 +849,13 @@ MUTATIONS = [
         ("test/test_evasion_closed_loop.py",),
     ),
     Mutation(
+        "altitude_not_kept_after_a_loss_below",
+        f"{PKG}/core/vpc/avoider.py",
+        "        return return_descends and self._last_feature.sigma < math.pi / 2",
+        "        return False",
+        ("test/test_avoider.py", "test/test_camera_rigs_closed_loop.py"),
+    ),
+    Mutation(
         "return_look_speed_ratio_ignored",
         f"{PKG}/core/vpc/avoider.py",
         "                speed *= a.return_look_speed_ratio",

@@ -1485,6 +1485,41 @@ def test_after_a_j_opt_stop_in_a_limited_view_cruise_keeps_the_altitude_a_while(
     assert rearmed_at is not None
 
 
+@pytest.mark.parametrize(
+    ("sigma_deg", "flown_down", "kept"),
+    [
+        (80.0, -1.6, True),  # last seen below, the return descends towards it: kept
+        (100.0, -1.6, False),  # last seen above: descending leaves it, at once
+        (100.0, -0.6, False),  # above, the return climbing towards it: a descender
+        (80.0, -0.6, False),
+    ],
+)
+def test_after_losing_an_object_out_of_view_the_altitude_is_kept_if_the_return_goes_its_way(
+    sigma_deg, flown_down, kept
+):
+    """Lost at the view's edge for good (stopped_passed_out_of_view), the object is out of
+    sight: CRUISE keeps the altitude flown on for altitude_return_delay_s when returning to
+    the old one (1.0 m) would descend towards it, last seen below the horizon."""
+    avoider = _forward_view_avoider(rearm_delay_s=2.0, altitude_return_delay_s=3.0)
+    t, _ = _engage(avoider, sigma_deg, 25.0)
+    for gamma in np.linspace(25.0, 44.0, 10):
+        avoider.step(_state(t), _feature(t, sigma_deg, float(gamma)))
+        t += 0.04
+    flown = AircraftState(time_s=t, position_ned=np.array([0.0, 0.0, flown_down]))
+    events: list[str] = []
+    while "rearmed" not in events:
+        events += avoider.step(dataclasses.replace(flown, time_s=t), None).events
+        assert t < 60.0
+        t += 0.04
+    assert "stopped_passed_out_of_view" in [e for _, e in avoider.counters.events]
+    out = avoider.step(dataclasses.replace(flown, time_s=t + 1.0), None)
+    returning = out.v_down_ref * (-1.0 - flown_down)  # > 0: moving to the old altitude
+    if kept:
+        assert abs(out.v_down_ref) < 1e-9
+    else:
+        assert returning > 0.01
+
+
 def test_after_a_stop_on_the_time_bound_cruise_returns_to_the_altitude_at_once():
     """Only a J_OPT stop keeps the altitude: the time bound says nothing of the object."""
     avoider = _forward_view_avoider(max_avoid_time_s=0.5, rearm_delay_s=2.0)

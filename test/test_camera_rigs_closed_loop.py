@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from spherical_vpc_ros.core.coverage import limited_coverage
-from spherical_vpc_ros.core.vpc.avoider import Mode
+from spherical_vpc_ros.core.vpc.avoider import Mode, VpcAvoider
 from spherical_vpc_ros.nodes.graph import config_dir
 from spherical_vpc_ros.sim.closed_loop import MODE_CODES, run_scenario
 from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter, is_unavoidable
@@ -138,6 +138,31 @@ def test_a_return_look_on_the_spot_keeps_a_crosser_that_closed_from_beside_and_b
     m = run_scenario(dataclasses.replace(scenario, vpc=on_the_spot)).metrics
     assert not m["violated_safety"], m["min_range_m"]
     assert m["stop_reason"] is not None
+
+
+def test_lost_below_a_forward_view_the_altitude_is_kept_before_descending_back(monkeypatch):
+    """The same crosser with the default return look: lost at the view's side edge 1.1 m
+    below for good (stopped_passed_out_of_view), it was under the aircraft when CRUISE
+    descended back to the old altitude (0.40 m). CRUISE keeps the altitude flown on at
+    altitude_return_delay_s longer, as after a J_OPT stop; without that rule it is met again."""
+    model = dataclasses.replace(MODEL, sensor_modes=("forward_camera",))
+    scenario, _ = draw_encounter(model, "crossing_left", 5009)
+    result = run_scenario(scenario)
+    events = [event for _, event in result.events]
+    assert "stopped_passed_out_of_view" in events
+    assert not result.metrics["violated_safety"], result.metrics["min_range_m"]
+    rearmed = max(t for t, event in result.events if event == "rearmed")
+    series = result.series
+    after = (series["t"] >= rearmed) & (series["t"] < rearmed + 4.0)
+    at_rearm = float(series["down"][np.searchsorted(series["t"], rearmed)])
+    assert float(np.max(series["down"][after])) < at_rearm + 0.1  # no descent yet
+
+    def never(self, state):
+        return False
+
+    monkeypatch.setattr(VpcAvoider, "_return_descends_towards_last_seen", never)
+    again = run_scenario(scenario).metrics
+    assert again["violated_safety"], again["min_range_m"]
 
 
 def test_an_object_back_in_view_after_a_loss_out_of_view_is_engaged_at_once():

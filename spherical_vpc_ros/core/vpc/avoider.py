@@ -903,6 +903,18 @@ class VpcAvoider:
             min(down, self._escape_down) if self._escape_climbs() else max(down, self._escape_down)
         )
 
+    def _return_descends_towards_last_seen(self, state: AircraftState) -> bool:
+        """Would returning to the old altitude descend while the object was last seen below
+        the horizon (σ < π/2)? Lost at a forward view's edge, it is out of sight under the
+        aircraft, where the return descends (a crosser at 1.67× lost at a side edge 1.1 m
+        below: met at 0.40 m as CRUISE descended back 1.2 m onto it). Not the other way
+        round: one last seen above was a descender escaped downwards, and kept low at the
+        floor the aircraft waits for it (two at 2.2×: 0.38 and 0.50 m)."""
+        if self.hold is None or self._last_feature is None:
+            return False
+        return_descends = self.hold.down > float(state.position_ned[2])
+        return return_descends and self._last_feature.sigma < math.pi / 2
+
     def _reported_reference(self) -> np.ndarray:
         """s* as reported (γ* wrapped to (−π, π], whatever arc it is flown on)."""
         assert self.reference is not None
@@ -990,7 +1002,10 @@ class VpcAvoider:
             if still_closing and self.hold is not None
             else None
         )
-        kept = limited and event == "stopped"  # (J_OPT ≤ ε)
+        kept = limited and (
+            event == "stopped"  # (J_OPT ≤ ε)
+            or (event in LOOK_STOPS and self._return_descends_towards_last_seen(state))
+        )
         self._kept_down = self._resume_target.down if kept and self._resume_target else None
         if limited and event in LOOK_STOPS and self._predicted is not None:
             # the side of the old course the object was last on: the look turns off that
