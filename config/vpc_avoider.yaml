@@ -110,7 +110,7 @@ vpc_avoider:
       return_look_s: 2.0
       # forward speed while a look turns and holds its heading (the return look, and the look when detections stop at a side edge before the engagement window completes), × the held forward speed; 0 = turns on the spot, 1 = at cruise speed (range 0 … 1)
       return_look_speed_ratio: 1.0
-      # after a J_OPT ≤ ε stop in a view limited in azimuth, or a loss at its edge for good when the return would climb or descend towards the side the object was last seen on, CRUISE keeps the altitude RESUME flew on at this long after re-arming before returning to the old one; 0 = at once [s] (range 0 … 120)
+      # after a J_OPT ≤ ε stop in a view limited in azimuth, or a loss at its edge for good when the object was last seen below the horizon and the return would descend, CRUISE keeps the altitude RESUME flew on at this long after re-arming before returning to the old one; 0 = at once [s] (range 0 … 120)
       altitude_return_delay_s: 5.0
       # after an engagement, an object aft and drifting aft does not engage again
       ignore_passed_objects: true

@@ -100,9 +100,10 @@ class Graph:
             left = self._wait(group, grace, codes)
             self._escalate(left, signal.SIGTERM, f"{grace:g} s after SIGINT")
             left = self._wait(left, sigkill_timeout_s, codes)
-            for name in left:
-                self.processes[name].send_signal(signal.SIGUSR1)  # its stacks, to its log
-            time.sleep(STACK_DUMP_WAIT_S if left else 0.0)
+            if left:
+                for name in left:
+                    self.processes[name].send_signal(signal.SIGUSR1)  # its stacks, to its log
+                time.sleep(STACK_DUMP_WAIT_S)
             self._escalate(left, signal.SIGKILL, f"{sigkill_timeout_s:g} s after SIGTERM")
             self._wait(left, None, codes)
         return codes

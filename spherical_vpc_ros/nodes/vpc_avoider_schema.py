@@ -216,8 +216,8 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "avoidance.altitude_return_delay_s": (
         "s",
         "after a J_OPT ≤ ε stop in a view limited in azimuth, or a loss at its edge for good "
-        "when the return would climb or descend towards the side the object was last seen "
-        "on, CRUISE keeps the altitude RESUME flew on at this long after re-arming before "
+        "when the object was last seen below the horizon and the return would descend, "
+        "CRUISE keeps the altitude RESUME flew on at this long after re-arming before "
         "returning to the old one; 0 = at once",
         0.0,
         120.0,

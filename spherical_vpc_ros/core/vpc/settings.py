@@ -300,8 +300,8 @@ class AvoidanceSettings:
     # flies on at the altitude the engagement reached; after re-arming, CRUISE turns back to
     # the old heading at once but keeps that altitude altitude_return_delay_s longer before
     # returning to the old one — where the object, out of sight, may now be (0: at once).
-    # The same after an object was lost at the view's edge for good, when the return would
-    # climb or descend towards the side of the horizon it was last seen on.
+    # The same after an object was lost at the view's edge for good, when it was last seen
+    # below the horizon and the return would descend (not above and climbing: docs/math.md).
     altitude_return_delay_s: float = 5.0
     # After an engagement, an object aft of the beam drifting further aft (being left behind)
     # does not engage again; one closing, or seen forward of the beam, still does.
