@@ -5,7 +5,7 @@ as separate processes on a private DDS domain; a source process of its own publi
 30 fps camera stream (a dim target on synthetic sky, stamped with the wall clock) with
 CameraInfo, IMU attitude and a state, plus a 100 Hz mocap stream through state_estimator,
 and this process listens to ``vpc/input_stamp`` (the stamp of the image whose feature each
-command used), counting what is stamped inside a measuring window. Prints median and p95
+command used), counting what is stamped inside a measuring window. Prints median, p95 and worst
 latency per resolution and layout (the listener hears the commands' stamps only: listening
 to the detections and features on the way would add readers and wake-ups to the path it
 measures), then, under the combined load, message counts at every stage (published →
@@ -30,6 +30,7 @@ import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -87,6 +88,8 @@ def node_commands(*, mocap: bool, composed: bool) -> list[list[str]]:
     ]
 
 
+#: The projector's reasons for not passing a detection on (its diagnostics).
+PROJECTOR_REJECTIONS = ("no_camera_info", "no_attitude", "stale_attitude", "invalid")
 #: The detector node's per-stage medians (its diagnostics) printed beside the latency.
 DETECTOR_STAGES = ("arrival_lag_ms_p50", "decode_ms_p50", "detect_ms_p50", "publish_ms_p50")
 #: Its counters since it started (warm-up included): where a gap in the commands began.
@@ -178,7 +181,7 @@ def run_resolution(
     mocap: bool,
     composed: bool = False,
     stage_probes: bool = False,
-) -> dict[str, float]:
+) -> dict[str, Any]:
     """One measurement; with ``mocap`` the 100 Hz mocap → state_estimator stream runs too;
     ``composed`` runs detector, projector and avoider in one process (svpc_container).
     The camera source is a process of its own (:func:`run_source`); this one only listens,
@@ -217,12 +220,15 @@ def run_resolution(
         node.create_subscription(Header, "vpc/input_stamp", on_stamp, COMMAND_QOS)
         stage: dict[str, list[float]] = {"detection": [], "feature": []}
         detector_stages: dict[str, str] = {}  # the detector's own per-stage times
+        projector: dict[str, str] = {}  # the projector's counters
 
         def on_diagnostics(msg: DiagnosticArray) -> None:
             now = time.time()
             for status in msg.status:
                 if status.name.startswith("feature_detector") and inside(now):
                     detector_stages.update({v.key: v.value for v in status.values})
+                if status.name.startswith("sphere_projector"):  # since its start
+                    projector.update({v.key: v.value for v in status.values})
 
         node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, COMMAND_QOS)
 
@@ -292,15 +298,20 @@ def run_resolution(
     return {
         "median_ms": float(np.median(ms)) if len(ms) else math.nan,
         "p95_ms": float(np.percentile(ms, 95)) if len(ms) else math.nan,
+        "max_ms": float(np.max(ms)) if len(ms) else math.nan,
         "images": sum(window["start"] <= t < window["stop"] for t in published["images"]),
         "mocap": sum(window["start"] <= t < window["stop"] for t in published["mocap"]),
         **counts,
         **stages,
         **{k: detector_value(k) for k in DETECTOR_STAGES + DETECTOR_COUNTS},
+        "projector_rejected": ", ".join(
+            f"{k} {projector[k]}" for k in PROJECTOR_REJECTIONS if projector.get(k, "0") != "0"
+        )
+        or "none",
     }
 
 
-def detector_line(r: dict[str, float]) -> str:
+def detector_line(r: dict[str, Any]) -> str:
     """The detector node's own stage medians and counts since its start (its diagnostics)."""
     return (
         f"arrival {r['arrival_lag_ms_p50']:.2f} ms after the stamp, decode "
@@ -340,7 +351,8 @@ def main() -> None:
                 p95[f"{prefix}latency_p95_ms_{width}x{height}"] = r["p95_ms"]
                 print(
                     f"latency {width}×{height}, {layout}: median {r['median_ms']:.2f} ms, p95 "
-                    f"{r['p95_ms']:.2f} ms; images {r['images']} → commands {r['commands']}; "
+                    f"{r['p95_ms']:.2f} ms, max {r['max_ms']:.1f} ms; images {r['images']} → "
+                    f"commands {r['commands']}; "
                     f"in the detector node (medians): {detector_line(r)}",
                     flush=True,
                 )
@@ -352,7 +364,8 @@ def main() -> None:
                 f"{r['features']} → commands {r['commands']}; mocap {r['mocap']} → states "
                 f"{r['states']} (median image → detection {r['detection_median_ms']:.2f} ms, → "
                 f"feature {r['feature_median_ms']:.2f} ms; latency median {r['median_ms']:.2f}, "
-                f"p95 {r['p95_ms']:.2f} ms under this load); detector: {detector_line(r)}",
+                f"p95 {r['p95_ms']:.2f} ms under this load); detector: {detector_line(r)}; "
+                f"projector rejections since its start: {r['projector_rejected']}",
                 flush=True,
             )
     print(" ".join(f"{key}={value:.3f}" for key, value in p95.items()))

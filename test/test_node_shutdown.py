@@ -1,8 +1,10 @@
 """A node process stops cleanly (exit 0) when SIGINT's shutdown races a message take, and
-the launcher escalates (SIGTERM, SIGKILL) for one that does not stop."""
+the launcher escalates (SIGTERM, SIGKILL) for one that does not stop; its start-up objects
+are frozen out of the garbage collector's full passes before it spins."""
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
@@ -51,6 +53,52 @@ def test_an_error_during_shutdown_is_a_clean_stop_and_otherwise_not(mode, expect
     assert result.returncode == expected, result.stderr[-2000:]
     if expected:
         assert "Unable to convert" in result.stderr
+
+
+# A node that reports, from its first callback, what the collector sees: how many objects
+# are frozen, and how long a full collection takes then.
+FROZEN = """
+import gc, json, time
+import rclpy
+from rclpy.node import Node
+from spherical_vpc_ros.nodes.common import spin_node
+
+class Probe(Node):
+    def __init__(self):
+        super().__init__("gc_probe")
+        self.garbage = [[i] for i in range(200_000)]  # built at start, kept: frozen too
+        self.create_timer(0.05, self.tick)
+
+    def tick(self):
+        began = time.perf_counter()
+        gc.collect()
+        full_ms = 1e3 * (time.perf_counter() - began)
+        print(json.dumps({"frozen": gc.get_freeze_count(), "full_ms": full_ms}), flush=True)
+        rclpy.try_shutdown()
+
+spin_node(Probe, [])
+"""
+
+
+def test_start_up_objects_are_frozen_before_the_node_spins():
+    result = subprocess.run(
+        [sys.executable, "-c", FROZEN], env=ros_env(), capture_output=True, text=True, timeout=60
+    )
+    report = json.loads(result.stdout.strip().splitlines()[-1])
+    assert report["frozen"] > 200_000  # the node's own objects among them
+    unfrozen = subprocess.run(  # the oracle: the same collection with nothing frozen
+        [
+            sys.executable,
+            "-c",
+            "import gc, time, rclpy\nx = [[i] for i in range(200_000)]\n"
+            "t = time.perf_counter(); gc.collect(); print(1e3 * (time.perf_counter() - t))",
+        ],
+        env=ros_env(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert report["full_ms"] < 0.5 * float(unfrozen.stdout.strip())
 
 
 # A process that ignores the first ``ignored`` stop signals (SIGINT, then SIGTERM) and

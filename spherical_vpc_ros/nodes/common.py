@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import difflib
 import faulthandler
+import gc
 import importlib
 import signal
 import time
@@ -164,6 +165,7 @@ def spin_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None =
         for factory in factories:
             nodes.append(factory())
             executor.add_node(nodes[-1])
+        freeze_startup_objects()
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -182,6 +184,22 @@ def spin_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None =
         executor.shutdown(timeout_sec=0.0)
         rclpy.try_shutdown()
     return code
+
+
+def freeze_startup_objects() -> int:
+    """Take what start-up built (modules, nodes, a loaded solver: ≈ 150 000 objects in a
+    node process) out of the cyclic garbage collector's reach; returns how many.
+
+    A full collection over all of it takes 60–160 ms here — a callback stalled for more than
+    a control period (40 ms) whenever one falls due: one did, 123–129 ms, inside the
+    measuring window of the composed container in benchmarks/graph_latency.py (timed with
+    ``gc.callbacks``). Frozen objects are never scanned again; what the callbacks allocate
+    later is collected as before. Collected first, so that start-up's garbage is freed
+    rather than kept for good.
+    """
+    gc.collect()
+    gc.freeze()
+    return gc.get_freeze_count()
 
 
 def _shutting_down(within_s: float = 1.0) -> bool:
