@@ -842,6 +842,21 @@ MUTATIONS = [
         ("test/test_evasion.py", "test/test_evasion_closed_loop.py"),
     ),
     Mutation(
+        "evasion_begun_in_the_step_whose_check_found_it",
+        f"{PKG}/core/vpc/evasion.py",
+        "            self._found = self._plan(state, band)",
+        "            self._found = self._plan(state, band)\n"
+        "            self.active, self._found = self._found, None",
+        ("test/test_evasion.py",),
+    ),
+    Mutation(
+        "deferred_evasion_check_dropped",
+        f"{PKG}/core/vpc/avoider.py",
+        "            self._evasion.check(*check)",
+        "            pass",
+        ("test/test_evasion.py", "test/test_evasion_closed_loop.py"),
+    ),
+    Mutation(
         "evasion_not_while_resuming",
         f"{PKG}/core/vpc/avoider.py",
         "        watching = self.mode in (Mode.AVOID, Mode.HOLD, Mode.RESUME)",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -73,30 +74,37 @@ def test_world_velocity_turns_the_level_components_by_the_heading():
     assert world_velocity(state) == pytest.approx([-0.1, 0.3, -0.2])
 
 
+def _weaving_past(t: float, object_at: np.ndarray) -> tuple[AircraftState, FeatureMeasurement]:
+    """At ``t``: an aircraft weaving on at 0.2 m/s north (the weave makes the range
+    observable) and its exact bearing to an object at ``object_at`` (world NED)."""
+    position = np.array([0.2 * t, 0.05 * math.sin(1.2 * t), -1.0])
+    velocity = np.array([0.2, 0.06 * math.cos(1.2 * t), 0.0])
+    yaw = math.atan2(velocity[1], velocity[0])
+    forward = velocity[0] * math.cos(yaw) + velocity[1] * math.sin(yaw)
+    offset = object_at - position
+    c, s = math.cos(yaw), math.sin(yaw)
+    level = np.array([c * offset[0] + s * offset[1], -s * offset[0] + c * offset[1], offset[2]])
+    sigma, gamma = bearing_to_features(level)
+    return AircraftState(t, position, yaw, v_forward=forward), FeatureMeasurement(
+        t, float(sigma), float(gamma)
+    )
+
+
 def _run_guard(miss_m: float, engaged: bool) -> tuple[list[tuple[float, str]], EvasionGuard]:
-    """An aircraft weaving on at 0.2 m/s north (the weave makes the range observable), an
-    object crossing from the right to pass ``miss_m`` from where the aircraft would be at
-    8 s; exact bearings at 25 Hz. The guard's events (time, name)."""
+    """The weaving aircraft (:func:`_weaving_past`), an object crossing from the right to
+    pass ``miss_m`` from where the aircraft would be at 8 s; exact bearings at 25 Hz. The
+    guard's events (time, name)."""
     guard = EvasionGuard(AvoidanceSettings(), 0.2, 0.4)
     crossing = np.array([1.6, miss_m, -1.0])
     object_velocity = np.array([0.0, -0.3, 0.0])
     events: list[tuple[float, str]] = []
     for k in range(250):
         t = 0.04 * k
-        position = np.array([0.2 * t, 0.05 * math.sin(1.2 * t), -1.0])
-        velocity = np.array([0.2, 0.06 * math.cos(1.2 * t), 0.0])
-        yaw = math.atan2(velocity[1], velocity[0])
-        forward = velocity[0] * math.cos(yaw) + velocity[1] * math.sin(yaw)
-        state = AircraftState(t, position, yaw, v_forward=forward)
-        offset = crossing + object_velocity * (t - 8.0) - position
-        c, s = math.cos(yaw), math.sin(yaw)
-        level = np.array(
-            [c * offset[0] + s * offset[1], -s * offset[0] + c * offset[1], offset[2]]
-        )
-        sigma, gamma = bearing_to_features(level)
-        guard.observe(state, FeatureMeasurement(t, float(sigma), float(gamma)))
+        state, feature = _weaving_past(t, crossing + object_velocity * (t - 8.0))
+        guard.observe(state, feature)
         step: list[str] = []
-        guard.update(state, engaged, (0.3, 4.0), step)
+        guard.update(state, step)
+        guard.check(state, engaged, (0.3, 4.0))  # once the step's command is out
         events += [(t, name) for name in step]
     return events, guard
 
@@ -115,3 +123,24 @@ def test_the_guard_leaves_a_clear_pass_and_an_unengaged_avoider_alone():
     assert clear == []
     idle, guard = _run_guard(miss_m=0.1, engaged=False)
     assert idle == [] and guard.count == 0
+
+
+def test_a_pass_found_by_a_check_is_evaded_from_the_next_update_on():
+    """check() (after a step's command) plans; the next update() begins it — not the
+    update of the step the check followed."""
+    guard = EvasionGuard(AvoidanceSettings(), 0.2, 0.4)
+    object_at = np.array([1.0, 0.0, -1.0])  # static, 1 m ahead, on the aircraft's path
+    for k in range(80):
+        t = 0.04 * k
+        state, feature = _weaving_past(t, object_at)
+        guard.observe(state, feature)
+        events: list[str] = []
+        before = guard.update(state, events)
+        guard.check(state, True, (0.3, 4.0))
+        if guard.found is not None:  # the check found one: not flown yet
+            assert before is None and events == []
+            later: list[str] = []
+            assert guard.update(dataclasses.replace(state, time_s=t + 0.04), later) is not None
+            assert later == ["evasion"] and guard.count == 1
+            return
+    pytest.fail("no evasion found for an object on the aircraft's path")

@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 
+from spherical_vpc_ros.core.vpc.avoider import VpcAvoider
 from spherical_vpc_ros.nodes.graph import config_dir
 from spherical_vpc_ros.sim.closed_loop import run_scenario
 from spherical_vpc_ros.sim.encounters import EncounterModel, draw_encounter
@@ -74,3 +76,26 @@ def test_an_object_still_close_when_the_engagement_times_out_is_evaded_while_res
     stopped = next(t for t, name in result.events if name == "stopped_timeout")
     assert any(name == "evasion" and t > stopped for t, name in result.events)
     assert not m["violated_safety"], m["min_range_m"]
+
+
+def test_the_deferred_check_gives_the_same_flight_whether_or_not_the_caller_runs_it(
+    monkeypatch,
+):
+    """The node runs the guard's check after publishing (VpcAvoider.finish_step); the
+    simulator and the replays leave it to the next step. Both fly the same encounter
+    identically, evasion included."""
+    scenario, _ = draw_encounter(LATE, *BROKEN_BEFORE[0])
+    left_to_the_next_step = run_scenario(scenario)
+    step = VpcAvoider.step
+
+    def step_then_finish(self, state, feature):
+        output = step(self, state, feature)
+        self.finish_step()
+        return output
+
+    monkeypatch.setattr(VpcAvoider, "step", step_then_finish)
+    finished_at_once = run_scenario(scenario)
+    assert any(name == "evasion" for _, name in finished_at_once.events)
+    assert finished_at_once.events == left_to_the_next_step.events
+    for key in ("north", "east", "down", "yaw"):
+        assert np.array_equal(finished_at_once.series[key], left_to_the_next_step.series[key])

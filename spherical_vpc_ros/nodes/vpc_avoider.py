@@ -370,6 +370,7 @@ class VpcAvoiderNode(ManagedCommandNode):
             return
         output = self.avoider.step(replace(state, time_s=now), self._feature)
         self._publish(output, state, now_ns)
+        self.avoider.finish_step()  # off the image-to-command path (the evasion's fit)
 
     def _publish_step_provenance(self, now_ns: int, state_stamp_ns: int) -> None:
         feature_ns = self._feature_stamp_ns if self._feature is not None else -1

@@ -227,6 +227,7 @@ class VpcAvoider:
         self._delay = DelayCompensator(
             settings.model, a.max_compensated_delay_s, a.yaw_rate_observer_s
         )
+        self._deferred_check: tuple[AircraftState, bool, tuple[float, float]] | None = None
         self._evasion = EvasionGuard(
             a,
             settings.model.forward_speed_mps,
@@ -235,7 +236,12 @@ class VpcAvoider:
 
     # ----------------------------------------------------------------- public API
     def step(self, state: AircraftState, feature: FeatureMeasurement | None) -> AvoiderOutput:
-        """Advance the mode logic and produce a command for ``state.time_s``."""
+        """Advance the mode logic and produce a command for ``state.time_s``.
+
+        Call :meth:`finish_step` once the command is out: the work the command need not
+        wait for (the evasion's motion fit) runs there, or else first thing in the next
+        step — the same result either way, so a replay that never calls it agrees."""
+        self.finish_step()
         self.counters.steps += 1
         if not state.is_finite():
             self.counters.rejected_states += 1
@@ -492,6 +498,14 @@ class VpcAvoider:
                 events.append("side_escape_started")
         return feature.time_s - self._window[0][0] >= self.settings.avoidance.engage_window_s
 
+    def finish_step(self) -> None:
+        """The last step's deferred work, if not done yet: the evasion guard's check
+        (core.vpc.evasion.EvasionGuard.check; 1–3 ms when due, every 0.2 s while engaged),
+        whose evasion the next step begins."""
+        if self._deferred_check is not None:
+            check, self._deferred_check = self._deferred_check, None
+            self._evasion.check(*check)
+
     def _with_evasion(self, state: AircraftState, output: AvoiderOutput) -> AvoiderOutput:
         """``output`` with the evasion's velocity and altitude while one is flown (begun
         only while engaged or resuming, core.vpc.evasion: RESUME's way back to the old
@@ -499,7 +513,8 @@ class VpcAvoider:
         is kept."""
         events: list[str] = []
         watching = self.mode in (Mode.AVOID, Mode.HOLD, Mode.RESUME)
-        evasion = self._evasion.update(state, watching, self._altitude_band(), events)
+        evasion = self._evasion.update(state, events)
+        self._deferred_check = (state, watching, self._altitude_band())
         if evasion is None:
             return replace(output, events=output.events + tuple(events)) if events else output
         return self._evasion_output(state, output, evasion, events)

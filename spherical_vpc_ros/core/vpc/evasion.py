@@ -117,7 +117,14 @@ def world_velocity(state: AircraftState) -> np.ndarray:
 class EvasionGuard:
     """Watches the estimated object motion while the avoider is engaged or resuming and,
     on a predicted pass inside ``evasion_guard_radius_m``, holds an :class:`Evasion` until
-    its closest approach has passed (AvoidanceSettings, "Evasion")."""
+    its closest approach has passed (AvoidanceSettings, "Evasion").
+
+    Each step, :meth:`update` gives the evasion to fly, and :meth:`check`, called once the
+    step's command is out, fits the object's motion when a check is due (CHECK_EVERY_S):
+    the fit costs 1–3 ms, too much for the image-to-command path, and the evasion it
+    finds is begun by the next step's :meth:`update`, one control period later. A pass
+    predicted seconds ahead loses nothing by it; the checks are CHECK_EVERY_S apart anyway.
+    """
 
     def __init__(self, settings: AvoidanceSettings, cruise_speed_mps: float, v_z_max: float):
         self.settings = settings
@@ -129,6 +136,12 @@ class EvasionGuard:
         self.active: Evasion | None = None
         self.count = 0  # evasions begun
         self._next_check_s = -math.inf
+        self._found: Evasion | None = None  # by the last check, begun by the next update
+
+    @property
+    def found(self) -> Evasion | None:
+        """The evasion the last :meth:`check` found, which the next :meth:`update` begins."""
+        return self._found
 
     def observe(self, state: AircraftState, feature: FeatureMeasurement | None) -> None:
         """Every step: the aircraft's pose, and a fresh feature if there is one."""
@@ -136,23 +149,26 @@ class EvasionGuard:
         if feature is not None:
             self.motion.add_feature(feature.time_s, feature.sigma, feature.gamma)
 
-    def update(
-        self, state: AircraftState, watching: bool, band: tuple[float, float], events: list[str]
-    ) -> Evasion | None:
-        """The evasion to fly now (None: none). One ends RELEASE_AFTER_S past its
-        predicted closest approach; a new one begins only while ``watching`` (the avoider
-        engaged or resuming), inside the altitude ``band`` [floor, ceiling] (m)."""
+    def update(self, state: AircraftState, events: list[str]) -> Evasion | None:
+        """The evasion to fly now (None: none): one ends RELEASE_AFTER_S past its
+        predicted closest approach; one the last :meth:`check` found begins."""
         if self.active is not None and state.time_s >= self.active.until_s:
             self.active = None
             events.append("evasion_ended")
+        if self._found is not None and self.active is None:
+            self.active, self._found = self._found, None
+            self.count += 1
+            events.append("evasion")
+        return self.active
+
+    def check(self, state: AircraftState, watching: bool, band: tuple[float, float]) -> None:
+        """After the step at ``state``: when a check is due, no evasion is flown and the
+        avoider is ``watching`` (engaged or resuming), look for a pass inside the guard
+        radius and the evasion from it, inside the altitude ``band`` [floor, ceiling] (m)."""
         due = state.time_s >= self._next_check_s
         if self.active is None and watching and self.settings.evasion and due:
             self._next_check_s = state.time_s + CHECK_EVERY_S
-            self.active = self._plan(state, band)
-            if self.active is not None:
-                self.count += 1
-                events.append("evasion")
-        return self.active
+            self._found = self._plan(state, band)
 
     def _plan(self, state: AircraftState, band: tuple[float, float]) -> Evasion | None:
         a = self.settings
