@@ -96,6 +96,17 @@ DETECTOR_STAGES = ("arrival_lag_ms_p50", "decode_ms_p50", "detect_ms_p50", "publ
 DETECTOR_COUNTS = ("frames", "published", "tracks_dropped")
 
 
+def _back_and_forth(n: int, frames: int) -> int:
+    """The index of the ``n``-th image published from ``frames`` rendered ones: 0, 1, …,
+    frames − 1, frames − 2, …, 1, 0, 1, … — the target moves on and back, never jumps.
+    (Played in a loop, 0 after frames − 1, the target jumped back 15 px once a second:
+    beyond the track's gate, so the detector coasted, dropped the track and searched whole
+    frames for a fifth of all frames — a re-acquisition a second, no steady track.)"""
+    period = 2 * (frames - 1)
+    k = n % period
+    return k if k < frames else period - k
+
+
 def run_source(width: int, height: int, mocap: bool) -> None:
     """The camera (and mocap) source: its own process, so that publishing 1 MB frames never
     delays the listener's receipt of a command. Prints a line when it begins publishing,
@@ -146,7 +157,7 @@ def run_source(width: int, height: int, mocap: bool) -> None:
             )
             pubs["imu"].publish(imu_from_attitude(0.0, 0.0, 0.0, stamp, "base_link"))
         pubs["info"].publish(camera_info_from_model(camera, stamp, "camera"))
-        image = images[len(stamps["images"]) % len(images)]
+        image = images[_back_and_forth(len(stamps["images"]), len(images))]
         t = time.time()
         image.header.stamp = seconds_to_stamp(t)  # as a driver stamps it
         pubs["image"].publish(image)
