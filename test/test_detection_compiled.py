@@ -212,18 +212,47 @@ def test_the_first_window_frame_scores_as_the_whole_frame_does_inside_the_window
     )
 
 
-def test_a_lost_target_sends_the_detector_back_to_whole_frames():
-    """While the track coasts (target gone) every frame is searched whole, and once it is
-    dropped no window is used until a new track is measured."""
+def test_a_coasting_track_keeps_its_window_and_a_dropped_one_goes_back_to_whole_frames():
+    """While the track coasts (target gone) each frame is still processed in the window
+    around its prediction (with the search strip); once it is dropped, every frame is
+    searched whole until a new track is measured."""
     settings = DetectorSettings(search_every_frames=4, max_missed_frames=3)
-    run, detector = _track_run(settings, seed=2, frames=50, visible=lambda k: k < 30)
-    windowed_while_visible = detector.counters.window_frames
-    assert windowed_while_visible > 10
+    renderer = SkyRenderer(SkySettings(), seed=2)
+    detector = PointDetector(settings)
+    coasting_windows, windows_after_drop, frames_after_drop = [], 0, 0
+    for k in range(60):
+        image = renderer.render(k, [Target(300 + 0.6 * k, 200.0, 2.5, -15.0)] if k < 30 else [])
+        dropped_before = detector.counters.tracks_dropped  # (the dropping frame: windowed)
+        result = detector.process(image, "mono8", k / 30.0, mask=renderer.sky_mask)
+        if result.detections and result.detections[0].coasting:
+            coasting_windows.append(detector.last_window is not None)
+        if dropped_before:
+            frames_after_drop += 1
+            windows_after_drop += detector.last_window is not None
+    assert coasting_windows == [True] * settings.max_missed_frames
     assert detector.counters.tracks_dropped == 1
-    assert all(d is None for _, d in run[34:])
-    # No window after the target left: run it again with a longer blank tail.
-    run, detector = _track_run(settings, seed=2, frames=80, visible=lambda k: k < 30)
-    assert detector.counters.window_frames == windowed_while_visible
+    assert frames_after_drop > 20 and windows_after_drop == 0
+
+
+def test_a_dropout_inside_the_window_is_bridged_by_the_same_track():
+    """Three frames without the target, then it is back where the track predicts it: the
+    same track takes it up again, and the dropout costs no whole-frame search."""
+    renderer = SkyRenderer(SkySettings(), seed=3)
+    detector = PointDetector(DetectorSettings())
+    ids, whole_after_confirmation = [], 0
+    for k in range(45):
+        shown = not 20 <= k < 23
+        target = Target(250 + 0.6 * k, 180 - 0.3 * k, 2.5, -15.0)
+        result = detector.process(
+            renderer.render(k, [target] if shown else []), "mono8", k / 30.0,
+            mask=renderer.sky_mask,
+        )
+        if result.detections:
+            ids.append(result.detections[0].track_id)
+            whole_after_confirmation += k > 10 and detector.last_window is None
+    assert len(ids) > 35 and len(set(ids)) == 1
+    assert detector.counters.tracks_dropped == 0
+    assert whole_after_confirmation == 0
 
 
 def test_the_reference_path_tracks_without_windows():

@@ -59,8 +59,8 @@ class DetectorSettings:
     gate_px: float = 12.0  # association gate of the track
     max_missed_frames: int = 5  # a confirmed track coasts this many frames, then drops
     mono16_shift: int = 8
-    # Cost that follows what there is to look at: while one track is held and measured,
-    # each frame is processed in a window of ± ``track_window_px`` around the predicted
+    # Cost that follows what there is to look at: while one track is held (measured or
+    # coasting), each frame is processed in a window of ± ``track_window_px`` around the predicted
     # track (the HMM keeps full rate there), and the rest of the frame is searched once
     # every ``search_every_frames`` frames: one horizontal strip of 1/search_every_frames of
     # it per frame (``search_strips``, so that no frame costs a whole search), or the whole
@@ -268,14 +268,19 @@ class PointDetector:
 
     def _tracking_window(self, shape: tuple[int, int]) -> Region | None:
         """The pooled window (row0, row1, col0, col1) to process this frame, or None for
-        the whole frame: no track measured last frame, a search frame, or no statistics."""
+        the whole frame: no track (or one just begun), a search frame, or no statistics.
+
+        A coasting track keeps its window, around its prediction: a missed frame (a
+        dropout, 20 % of frames in a poor sky) then costs no whole-frame search, which set
+        the latency's p95. Re-acquiring a target that jumped out of the window (≥ 48 px in
+        a frame) takes 1–3 frames longer (the strips' HMM runs at a quarter rate until the
+        track drops): measured in docs/testing.md."""
         s, track = self.settings, self._track
         if (
             s.search_every_frames == 1
             or not s.compiled  # the reference path processes whole frames only
             or s.max_candidates > 1  # candidates elsewhere are wanted every frame
             or track is None
-            or track.missed > 0
             or track.age < 1
             or self._statistics is None
             or (not s.search_strips and self.counters.frames % s.search_every_frames == 0)
