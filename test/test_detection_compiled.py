@@ -244,7 +244,9 @@ def test_a_dropout_inside_the_window_is_bridged_by_the_same_track():
         shown = not 20 <= k < 23
         target = Target(250 + 0.6 * k, 180 - 0.3 * k, 2.5, -15.0)
         result = detector.process(
-            renderer.render(k, [target] if shown else []), "mono8", k / 30.0,
+            renderer.render(k, [target] if shown else []),
+            "mono8",
+            k / 30.0,
             mask=renderer.sky_mask,
         )
         if result.detections:
