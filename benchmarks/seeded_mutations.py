@@ -221,6 +221,13 @@ MUTATIONS = [
         "self._current[:, row0:row1, col0:col1]\n        if not regions:",
         DETECTION_TESTS,
     ),
+    Mutation(
+        "coasting_track_searched_whole",
+        f"{PKG}/core/detection/detector.py",
+        "            or track is None\n            or track.age < 1",
+        "            or track is None\n            or track.missed > 0\n            or track.age < 1",
+        DETECTION_TESTS,
+    ),
     # Flying it on a real vehicle: activation, failsafe, health, outputs, parameters
     Mutation(
         "managed_commands_while_inactive",
