@@ -225,7 +225,8 @@ MUTATIONS = [
         "coasting_track_searched_whole",
         f"{PKG}/core/detection/detector.py",
         "            or track is None\n            or track.age < 1",
-        "            or track is None\n            or track.missed > 0\n            or track.age < 1",
+        "            or track is None\n            or track.missed > 0\n"
+        "            or track.age < 1",
         DETECTION_TESTS,
     ),
     # Flying it on a real vehicle: activation, failsafe, health, outputs, parameters
