@@ -55,6 +55,53 @@ def test_an_error_during_shutdown_is_a_clean_stop_and_otherwise_not(mode, expect
         assert "Unable to convert" in result.stderr
 
 
+# A node whose first callback is busy for a while when SIGINT comes: the signal must stop
+# the process through the context's shutdown, after the callback, never as a
+# KeyboardInterrupt raised inside it (or inside rclpy's own code, as it once was in
+# Task.__init__, whose half-built Task printed a traceback at exit).
+BUSY = """
+import sys, time
+from rclpy.node import Node
+from spherical_vpc_ros.nodes.common import spin_node
+
+class Busy(Node):
+    def __init__(self):
+        super().__init__("busy")
+        self.timer = self.create_timer(0.05, self.tick)
+
+    def tick(self):
+        self.timer.cancel()
+        print("busy", flush=True)
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline:
+            pass
+        print("finished", flush=True)
+
+sys.exit(spin_node(Busy, []))
+"""
+
+
+def test_sigint_stops_after_the_running_callback_not_inside_it():
+    process = subprocess.Popen(
+        [sys.executable, "-c", BUSY],
+        env=ros_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert process.stdout is not None
+        assert process.stdout.readline().strip() == "busy"
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 0, err[-2000:]
+    assert "finished" in out, err[-2000:]
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err[-2000:]
+
+
 # A node that reports, from its first callback, what the collector sees: how many objects
 # are frozen, and how long a full collection takes then.
 FROZEN = """

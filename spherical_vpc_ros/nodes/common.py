@@ -7,6 +7,7 @@ import faulthandler
 import gc
 import importlib
 import signal
+import threading
 import time
 from collections.abc import Callable, Mapping, MutableMapping, Sequence
 from typing import Any
@@ -157,6 +158,13 @@ def spin_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None =
     launcher asks for them before it kills a node that would not stop.
     """
     faulthandler.register(signal.SIGUSR1, all_threads=True)
+    # rclpy's own SIGINT handler shuts the context down (spin then raises
+    # ExternalShutdownException) and chains to Python's, which would raise
+    # KeyboardInterrupt wherever the main thread is — once inside rclpy's Task.__init__,
+    # whose half-built Task printed a traceback from its __del__ at exit. Chained to this
+    # one instead, SIGINT stops the process only through the context's shutdown.
+    if threading.current_thread() is threading.main_thread():  # (signal.signal's rule)
+        signal.signal(signal.SIGINT, _leave_it_to_rclpy)
     rclpy.init(args=args)
     nodes: list[Node] = []
     code = 0
@@ -170,7 +178,9 @@ def spin_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None =
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as error:
-        if len(nodes) < len(factories):  # a configuration refused at start: say why
+        if not rclpy.ok():
+            pass  # SIGINT shut the context down while a node was still being built
+        elif len(nodes) < len(factories):  # a configuration refused at start: say why
             rclpy.logging.get_logger("spherical_vpc_ros").fatal(f"cannot start: {error}")
             code = 1
         elif not _shutting_down():
@@ -200,6 +210,11 @@ def freeze_startup_objects() -> int:
     gc.collect()
     gc.freeze()
     return gc.get_freeze_count()
+
+
+def _leave_it_to_rclpy(signum: int, frame: object) -> None:
+    """SIGINT's Python handler (see spin_nodes): nothing — rclpy's handler, which runs
+    first, has begun the context's shutdown."""
 
 
 def _shutting_down(within_s: float = 1.0) -> bool:
