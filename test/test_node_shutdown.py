@@ -102,6 +102,45 @@ def test_sigint_stops_after_the_running_callback_not_inside_it():
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err[-2000:]
 
 
+# A node still being built when SIGINT comes: the context is shut down under it, and what
+# it creates then fails — a clean stop (exit 0), not a refused configuration (exit 1).
+BUILDING = """
+import sys, time
+from rclpy.node import Node
+from spherical_vpc_ros.nodes.common import spin_node
+
+class Building(Node):
+    def __init__(self):
+        super().__init__("building")
+        print("building", flush=True)
+        time.sleep(2.0)
+        self.create_publisher(__import__("std_msgs.msg").msg.Header, "out", 1)
+        self.create_timer(0.05, lambda: None)
+
+sys.exit(spin_node(Building, []))
+"""
+
+
+def test_sigint_while_a_node_is_built_is_a_clean_stop():
+    process = subprocess.Popen(
+        [sys.executable, "-c", BUILDING],
+        env=ros_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert process.stdout is not None
+        assert process.stdout.readline().strip() == "building"
+        process.send_signal(signal.SIGINT)
+        _, err = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 0, err[-2000:]
+    assert "cannot start" not in err, err[-2000:]
+
+
 # A node that reports, from its first callback, what the collector sees: how many objects
 # are frozen, and how long a full collection takes then.
 FROZEN = """

@@ -178,16 +178,15 @@ def spin_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None =
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as error:
-        if not rclpy.ok():
-            pass  # SIGINT shut the context down while a node was still being built
-        elif len(nodes) < len(factories):  # a configuration refused at start: say why
+        if len(nodes) < len(factories) and rclpy.ok():  # a configuration refused: say why
             rclpy.logging.get_logger("spherical_vpc_ros").fatal(f"cannot start: {error}")
             code = 1
         elif not _shutting_down():
             raise
-        # Otherwise SIGINT was shutting the context down while the executor was taking a
-        # message (rclpy raises from the half-torn-down subscription — a RuntimeError from
-        # take_message, seen with the context still ok for a moment): a clean stop.
+        # Otherwise SIGINT was shutting the context down while a node was being built or
+        # the executor was taking a message (rclpy raises from the half-torn-down
+        # subscription — a RuntimeError from take_message, seen with the context still ok
+        # for a moment): a clean stop.
     finally:
         for node in nodes:
             node.destroy_node()
@@ -196,9 +195,9 @@ def spin_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None =
     return code
 
 
-def freeze_startup_objects() -> int:
+def freeze_startup_objects() -> None:
     """Take what start-up built (modules, nodes, a loaded solver: ≈ 150 000 objects in a
-    node process) out of the cyclic garbage collector's reach; returns how many.
+    node process) out of the cyclic garbage collector's reach.
 
     A full collection over all of it takes 60–160 ms here — a callback stalled for more than
     a control period (40 ms) whenever one falls due: one did, 123–129 ms, inside the
@@ -209,7 +208,6 @@ def freeze_startup_objects() -> int:
     """
     gc.collect()
     gc.freeze()
-    return gc.get_freeze_count()
 
 
 def _leave_it_to_rclpy(signum: int, frame: object) -> None:
