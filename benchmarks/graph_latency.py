@@ -91,7 +91,14 @@ def node_commands(*, mocap: bool, composed: bool) -> list[list[str]]:
 #: The projector's reasons for not passing a detection on (its diagnostics).
 PROJECTOR_REJECTIONS = ("no_camera_info", "no_attitude", "stale_attitude", "invalid")
 #: The detector node's per-stage medians (its diagnostics) printed beside the latency.
-DETECTOR_STAGES = ("arrival_lag_ms_p50", "decode_ms_p50", "detect_ms_p50", "publish_ms_p50")
+DETECTOR_STAGES = (
+    "arrival_lag_ms_p50",
+    "decode_ms_p50",
+    "detect_ms_p50",
+    "detect_ms_p95",
+    "publish_ms_p50",
+    "deferred_ms_p50",
+)
 #: Its counters since it started (warm-up included): where a gap in the commands began.
 DETECTOR_COUNTS = ("frames", "published", "tracks_dropped")
 
@@ -326,8 +333,9 @@ def detector_line(r: dict[str, Any]) -> str:
     """The detector node's own stage medians and counts since its start (its diagnostics)."""
     return (
         f"arrival {r['arrival_lag_ms_p50']:.2f} ms after the stamp, decode "
-        f"{r['decode_ms_p50']:.2f}, detect {r['detect_ms_p50']:.2f}, publish "
-        f"{r['publish_ms_p50']:.2f} ms; since its start {r['frames']:.0f} frames → "
+        f"{r['decode_ms_p50']:.2f}, detect {r['detect_ms_p50']:.2f} (p95 "
+        f"{r['detect_ms_p95']:.2f}), publish {r['publish_ms_p50']:.2f} ms, then deferred "
+        f"{r['deferred_ms_p50']:.2f} ms; since its start {r['frames']:.0f} frames → "
         f"{r['published']:.0f} detections, {r['tracks_dropped']:.0f} tracks dropped"
     )
 

@@ -229,6 +229,13 @@ MUTATIONS = [
         "            or track.age < 1",
         DETECTION_TESTS,
     ),
+    Mutation(
+        "statistics_refreshed_inside_the_frame",
+        f"{PKG}/core/detection/detector.py",
+        "            self._refresh_pending = True  # for the next frames (finish_frame)",
+        "            self._refresh_statistics()",
+        DETECTION_TESTS,
+    ),
     # Flying it on a real vehicle: activation, failsafe, health, outputs, parameters
     Mutation(
         "managed_commands_while_inactive",

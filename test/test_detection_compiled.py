@@ -308,3 +308,50 @@ def test_while_tracking_the_rest_of_the_frame_is_searched_every_n_frames(strips)
     else:
         assert sorted(np.round(per_frame, 1))[-6:] == [1.0] * 6  # whole frames, 1 in 4
         assert np.count_nonzero(per_frame > 0.5) == 6
+
+
+def test_the_statistics_refresh_is_deferred_to_finish_frame_with_the_same_detections(
+    monkeypatch: pytest.MonkeyPatch,
+):
+    """Past the first frame, ``process`` builds no local statistics: the periodic refresh
+    waits for ``finish_frame`` (the node calls it after publishing), or else for the next
+    ``process``, which then does it first — the detections are the same either way. The
+    target is lost halfway, so both the window and the whole-frame paths are covered."""
+    import spherical_vpc_ros.core.detection.detector as detector_module
+
+    built = {"in_process": 0, "in_finish": 0, "unfinished": 0}
+    where = {"now": "in_process"}
+
+    class CountedStatistics(LocalStatistics):
+        def __init__(self, *args: object, **kwargs: object) -> None:
+            built[where["now"]] += 1
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(detector_module, "LocalStatistics", CountedStatistics)
+    renderer = SkyRenderer(SkySettings(), seed=4)
+    frames = [
+        renderer.render(k, [Target(320 + 0.5 * k, 240.0, 2.5, -15.0)] if k < 40 else [])
+        for k in range(72)
+    ]
+    finished, unfinished = PointDetector(DetectorSettings()), PointDetector(DetectorSettings())
+    whole_frames = windowed_frames = 0
+    for k, image in enumerate(frames):
+        where["now"] = "in_process"
+        a = finished.process(image, "mono8", k / 30.0, mask=renderer.sky_mask)
+        if k > 0:
+            assert built["in_process"] == 1, f"frame {k}: statistics built inside process"
+        whole_frames += finished.last_window is None
+        windowed_frames += finished.last_window is not None
+        where["now"] = "in_finish"
+        finished.finish_frame()
+        assert not finished.refresh_pending
+        where["now"] = "unfinished"
+        b = unfinished.process(image, "mono8", k / 30.0, mask=renderer.sky_mask)
+        assert [(d.u, d.v, d.score, d.track_id) for d in a.detections] == [
+            (d.u, d.v, d.score, d.track_id) for d in b.detections
+        ]
+        np.testing.assert_array_equal(finished.last_score_map, unfinished.last_score_map)
+    assert whole_frames > 20 and windowed_frames > 20
+    assert built["in_finish"] == 72 // 4  # every fourth frame's refresh, each done once
+    assert built["unfinished"] == 1 + 72 // 4 - 1  # the first; the last still pending
+    assert unfinished.refresh_pending

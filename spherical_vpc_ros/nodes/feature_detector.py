@@ -185,7 +185,8 @@ class FeatureDetectorNode(NodeWithoutPublisherEvents):
 
     def _on_image(self, serialized: bytes) -> None:
         """receive → decode → detect → publish, each stage timed (diagnostics: ``*_ms_p50``,
-        ``*_ms_p95``; ``arrival_lag`` is the node clock at receipt minus the image stamp)."""
+        ``*_ms_p95``; ``arrival_lag`` is the node clock at receipt minus the image stamp),
+        then the detector's deferred work (``deferred``), after the detection is out."""
         now = clock_seconds(self)
         if now is not None:
             self.health.received("image", now)
@@ -216,6 +217,9 @@ class FeatureDetectorNode(NodeWithoutPublisherEvents):
             return
         with self.stage_times.stage("publish"):
             self._publish_result(result, stamp, msg, array)
+        if self.detector.refresh_pending:  # off the image-to-command path
+            with self.stage_times.stage("deferred"):
+                self.detector.finish_frame()
 
     def _publish_result(self, result: Any, stamp: TimeMsg, msg: Any, array: np.ndarray) -> None:
         if result.detections:

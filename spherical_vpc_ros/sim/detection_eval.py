@@ -190,4 +190,5 @@ def paced_frame_ms(
             time.sleep(period_s)  # an idle core, as between camera frames
             result = detector.process(images[k % 8], "mono8", k / FPS, mask=mask)
             times.append(result.processing_time_s * 1e3)
+            detector.finish_frame()  # as the node does, once the detection is out
         return float(np.median(times[5:])), float(np.percentile(times[5:], 95))

@@ -187,6 +187,9 @@ class PointDetector:
         )
         self._shape: tuple[int, int] | None = None
         self._statistics: LocalStatistics | None = None
+        #: A refresh of the statistics from the last frame's pooled map, not yet done
+        #: (:meth:`finish_frame`).
+        self._refresh_pending = False
         self._mask_cache: tuple[np.ndarray, np.ndarray] | None = None
         self._workspace: Workspace | None = None
         self._crop_workspaces: dict[tuple[int, int], Workspace] = {}
@@ -209,6 +212,22 @@ class PointDetector:
         self._bank.reset()
         self._track = None
         self._statistics = None
+        self._refresh_pending = False
+
+    @property
+    def refresh_pending(self) -> bool:
+        """Is a refresh of the local statistics waiting for :meth:`finish_frame`?"""
+        return self._refresh_pending
+
+    def finish_frame(self) -> None:
+        """The last frame's deferred work, if not done yet: the periodic refresh of the
+        local statistics (every ``statistics_every_frames`` frames, ≈ 0.9 ms at 1280×720
+        paced) from the pooled map as that frame left it, used from the next frame on.
+        A node calls it after publishing the frame's detection, off the image-to-command
+        path; otherwise the next :meth:`process` does it first, with the same result."""
+        if self._refresh_pending:
+            self._refresh_pending = False
+            self._refresh_statistics()
 
     def _reject(self, time_s: float, reason: str, start: float) -> FrameResult:
         self.counters.rejected += 1
@@ -220,6 +239,7 @@ class PointDetector:
         self, image: np.ndarray, encoding: str, time_s: float, mask: np.ndarray | None = None
     ) -> FrameResult:
         """Detect in one frame stamped ``time_s`` (s); ``mask`` (nonzero = sky) is optional."""
+        self.finish_frame()
         start = time.perf_counter()
         self.counters.frames += 1
         s = self.settings
@@ -251,7 +271,7 @@ class PointDetector:
             self.counters.window_frames += 1
             if strip is not None and self.counters.frames % s.statistics_every_frames == 0:
                 # (from the strips of the last frames: no frame is searched whole)
-                self._refresh_statistics()
+                self._refresh_pending = True
         score = self._temporal(regions)
         searched: list[Region | None] = list(regions) if regions else [None]  # None: whole
         peaks = [p for region in searched for p in self._peaks(score, region)]
@@ -325,12 +345,10 @@ class PointDetector:
         if mask is not None:  # at pooled resolution: a cell counts only if all of it is sky
             cv2.bitwise_and(pooled, self._pooled_mask(mask), dst=pooled)
         ws.pooled = pooled
-        if (
-            self._statistics is None
-            or self._statistics.shape != pooled.shape
-            or self.counters.frames % s.statistics_every_frames == 0
-        ):
-            self._refresh_statistics()
+        if self._statistics is None or self._statistics.shape != pooled.shape:
+            self._refresh_statistics()  # this frame needs them
+        elif self.counters.frames % s.statistics_every_frames == 0:
+            self._refresh_pending = True  # for the next frames (finish_frame)
         return response
 
     def _spatial_window(
