@@ -823,8 +823,15 @@ MUTATIONS = [
     Mutation(
         "top_edge_look_without_the_back_off",
         f"{PKG}/core/vpc/avoider.py",
-        "            speed = self._back_off_speed() if braking else self.hold.forward_speed",
+        "            speed = self._pitch_look_speed if pitching else self.hold.forward_speed",
         "            speed = self.hold.forward_speed",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "bottom_edge_look_brakes",
+        f"{PKG}/core/vpc/avoider.py",
+        "            self._start_pitch_look(state, a.lost_edge_speed_ratio * m.forward_speed_mps)",
+        "            self._start_pitch_look(state, self._back_off_speed())",
         COVERAGE_TESTS,
     ),
     Mutation(

@@ -74,7 +74,7 @@ vpc_avoider:
       edge_sidestep_s: 1.0
       # an object lost over the top or bottom edge of a limited view: HOLD flies this much further from it vertically than the altitude it would fly on at; 0 = off [m] (range 0 … 10)
       lost_edge_escape_altitude_m: 0.6
-      # an object lost at a side (azimuth) edge of a limited view: HOLD flies on past it at this × model.forward_speed_mps (range 1 … 3)
+      # an object lost at a side (azimuth) edge of a limited view: HOLD flies on past it at this × model.forward_speed_mps (and the bottom-edge look speeds up to it) (range 1 … 3)
       lost_edge_speed_ratio: 2.0
       # side escape: an object first seen at least this far off the nose where the view sees every azimuth is escaped vertically from its engagement on (as the edge escape) and, unless its line of sight already turns aft, backed off from while forward of the beam; π = off [rad] (range 0 … 3.14159)
       side_escape_bearing: 0.34906585
@@ -106,7 +106,7 @@ vpc_avoider:
       rearm_delay_s: 5.0
       # return look: after an object lost at the edge of a view limited in azimuth and not seen again, CRUISE first turns to the old heading plus this towards the side of the old course the object was last on and holds it return_look_s, then flies the old heading; 0 = off [rad] (range 0 … 3.14159)
       return_look_angle: 1.047197551
-      # how long the return look holds its heading once there, and how long the top-edge look (detections stopped at a limited view's top edge before the engagement window completed) backs off at edge_escape_speed_ratio; 0 = off [s] (range 0 … 60)
+      # how long the return look holds its heading once there, and how long the top-edge look (detections stopped at a limited view's top edge before the engagement window completed) backs off at edge_escape_speed_ratio, or the bottom-edge look speeds up to lost_edge_speed_ratio; 0 = off [s] (range 0 … 60)
       return_look_s: 2.0
       # forward speed while a look turns and holds its heading (the return look, and the look when detections stop at a side edge before the engagement window completes), × the held forward speed; 0 = turns on the spot, 1 = at cruise speed (range 0 … 1)
       return_look_speed_ratio: 1.0

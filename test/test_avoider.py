@@ -1359,21 +1359,23 @@ def test_an_object_lost_over_the_top_or_bottom_edge_is_left_vertically(
 
 
 @pytest.mark.parametrize(
-    ("first_deg", "last_deg", "brakes"),
+    ("first_deg", "last_deg", "look"),
     [
-        ((100.0, 10.0), (113.0, 10.0), True),  # over the top edge: back off, nose up
-        ((100.0, -20.0), (108.0, -20.0), True),  # at the top edge, still inside it
-        ((80.0, 10.0), (67.0, 10.0), False),  # under the bottom edge: braking looks away
-        ((95.0, 10.0), (95.0, 10.0), False),  # lost inside the view: nothing
+        ((100.0, 10.0), (113.0, 10.0), "top"),  # over the top edge: back off, nose up
+        ((100.0, -20.0), (108.0, -20.0), "top"),  # at the top edge, still inside it
+        ((80.0, 10.0), (67.0, 10.0), "bottom"),  # under the bottom edge: speed up, nose down
+        ((85.0, -20.0), (71.0, -20.0), "bottom"),  # at the bottom edge, still inside it
+        ((95.0, 10.0), (95.0, 10.0), None),  # lost inside the view: nothing
     ],
 )
-def test_an_object_lost_over_a_forward_views_top_edge_is_looked_for_by_backing_off(
-    first_deg, last_deg, brakes
+def test_an_object_lost_over_a_forward_views_top_or_bottom_edge_is_looked_for_by_pitching(
+    first_deg, last_deg, look
 ):
-    """A detection inside the view, one at or over its top edge, then none: after
-    lost_feature_timeout_s CRUISE backs off (edge_escape_speed_ratio × cruise speed) for
-    return_look_s on its heading and altitude (top_edge_look), then flies on; at the
-    bottom edge or inside the view it flies on throughout."""
+    """A detection inside the view, one at or over its top (bottom) edge, then none: after
+    lost_feature_timeout_s CRUISE backs off (edge_escape_speed_ratio × cruise speed; speeds
+    up to lost_edge_speed_ratio × cruise speed) for return_look_s on its heading and
+    altitude (top_edge_look; bottom_edge_look), then flies on; lost inside the view it
+    flies on throughout."""
     avoider = _forward_view_avoider()
     a = avoider.settings.avoidance
     avoider.step(_state(0.0), _feature(0.0, *first_deg))
@@ -1382,14 +1384,18 @@ def test_an_object_lost_over_a_forward_views_top_edge_is_looked_for_by_backing_o
     while t < 0.04 + a.lost_feature_timeout_s + a.return_look_s + 0.4:
         outs.append(avoider.step(_state(t), None))
         t += 0.04
-    looks = [o for o in outs if "top_edge_look" in o.events]
-    assert len(looks) == avoider.counters.brake_looks == (1 if brakes else 0)
+    tops = [o for o in outs if "top_edge_look" in o.events]
+    bottoms = [o for o in outs if "bottom_edge_look" in o.events]
+    assert len(tops) == avoider.counters.brake_looks == (1 if look == "top" else 0)
+    assert len(bottoms) == avoider.counters.speed_up_looks == (1 if look == "bottom" else 0)
     assert avoider.mode is Mode.CRUISE and avoider.counters.edge_escapes == 0
-    start = looks[0].time_s if brakes else math.inf
+    looks = tops + bottoms
+    start = looks[0].time_s if looks else math.inf
     assert start > 0.04 + a.lost_feature_timeout_s
+    look_speed = {"top": -1.0 * 0.2, "bottom": a.lost_edge_speed_ratio * 0.2, None: 0.2}[look]
     for out in outs:
-        backing = start <= out.time_s < start + a.return_look_s
-        assert out.forward_speed_ref == pytest.approx(-0.2 if backing else 0.2)
+        looking = start <= out.time_s < start + a.return_look_s
+        assert out.forward_speed_ref == pytest.approx(look_speed if looking else 0.2)
         assert abs(out.yaw_rate_cmd) < 1e-9 and abs(out.v_down_ref) < 1e-9
 
 

@@ -165,6 +165,36 @@ def test_lost_below_a_forward_view_the_altitude_is_kept_before_descending_back(m
     assert again["violated_safety"], again["min_range_m"]
 
 
+def test_an_object_seen_at_a_forward_views_bottom_edge_is_looked_for_by_speeding_up(
+    monkeypatch,
+):
+    """A climber at 0.66×, seen in the first three frames in the image's bottom corner
+    (no edge escape: it was there from the start) and then only just under the view all
+    the way in: speeding up pitches the view down to it (bottom_edge_look), it is seen
+    again and engaged (1.46 m); without the look CRUISE flies on into it (0.14 m). (The
+    draw's own verdict calls it unavoidable — its straight path never enters the view's
+    box; from the run's first detection it is avoidable.)"""
+    model = dataclasses.replace(MODEL, sensor_modes=("forward_camera",))
+    scenario, params = draw_encounter(model, "climbing", 4003252)
+    assert params["cpa_no_avoid_m"] < 0.5
+    result = run_scenario(scenario)
+    assert not is_unavoidable(scenario, run_detection_state(result))
+    events = [event for _, event in result.events]
+    assert events.index("bottom_edge_look") < events.index("engaged")
+    assert not result.metrics["violated_safety"], result.metrics["min_range_m"]
+
+    def pass_by(self, state, speed):
+        if speed > 0:  # only the bottom-edge look: the top-edge look backs off
+            return
+        self._pitch_look_until = state.time_s + self.settings.avoidance.return_look_s
+        self._pitch_look_speed = speed
+
+    monkeypatch.setattr(VpcAvoider, "_start_pitch_look", pass_by)
+    without = run_scenario(scenario)
+    assert "engaged" not in [event for _, event in without.events]
+    assert without.metrics["violated_safety"], without.metrics["min_range_m"]
+
+
 def test_an_object_back_in_view_after_a_loss_out_of_view_is_engaged_at_once():
     """A descender at 0.8× that enters the view 0.8 s before the sphere on its drawn path
     (so the draw calls it unavoidable), seen a little earlier in the run (the run's own

@@ -564,6 +564,7 @@ class VpcAvoiderNode(ManagedCommandNode):
                 "side_escapes": avoider.counters.side_escapes,
                 "return_looks": avoider.counters.return_looks,
                 "brake_looks": avoider.counters.brake_looks,
+                "speed_up_looks": avoider.counters.speed_up_looks,
                 "evasions": avoider.counters.evasions,
                 "last_solve_ms": f"{solve_ms:.3f}",
                 "compiled": avoider.solver.compiled,

@@ -201,7 +201,8 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         "s",
         "how long the return look holds its heading once there, and how long the top-edge "
         "look (detections stopped at a limited view's top edge before the engagement "
-        "window completed) backs off at edge_escape_speed_ratio; 0 = off",
+        "window completed) backs off at edge_escape_speed_ratio, or the bottom-edge look "
+        "speeds up to lost_edge_speed_ratio; 0 = off",
         0.0,
         60.0,
     ),
@@ -246,7 +247,7 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "avoidance.lost_edge_speed_ratio": (
         "",
         "an object lost at a side (azimuth) edge of a limited view: HOLD flies on past it at "
-        "this × model.forward_speed_mps",
+        "this × model.forward_speed_mps (and the bottom-edge look speeds up to it)",
         1.0,
         3.0,
     ),

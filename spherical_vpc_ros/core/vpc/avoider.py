@@ -156,6 +156,7 @@ class AvoiderCounters:
     side_escapes: int = 0  # vertical escapes begun at an engagement on an object off the nose
     return_looks: int = 0  # looks towards an object's side before flying the old heading
     brake_looks: int = 0  # back-offs that tilt a forward view up to an object lost over its top
+    speed_up_looks: int = 0  # speed-ups that tilt it down to one lost below its bottom edge
     evasions: int = 0  # evasions begun: a predicted pass inside the guard radius (evasion)
     events: list[tuple[float, str]] = field(default_factory=list)
 
@@ -201,7 +202,10 @@ class VpcAvoider:
         self._look_yaw: float | None = None
         self._look_reached_at: float | None = None
         self._look_deadline = -math.inf
-        self._brake_until = -math.inf  # the top-edge look's back-off lasts until then
+        # A top- or bottom-edge look (_look_for_a_lost_window) flies this forward speed
+        # (m/s) until then.
+        self._pitch_look_until = -math.inf
+        self._pitch_look_speed = 0.0
         # After a J_OPT stop in a view limited in azimuth (altitude_return_delay_s): the
         # altitude CRUISE keeps once re-armed (None: the old one) and until when.
         self._kept_down: float | None = None
@@ -326,9 +330,9 @@ class VpcAvoider:
         self._look_for_a_lost_window(state, events)
         heading = self._cruise_heading(state, events)
         if self._escape_down is None:
-            braking = state.time_s < self._brake_until
-            speed = self._back_off_speed() if braking else self.hold.forward_speed
-            if self._look_yaw is not None and not braking:  # look before flying on
+            pitching = state.time_s < self._pitch_look_until
+            speed = self._pitch_look_speed if pitching else self.hold.forward_speed
+            if self._look_yaw is not None and not pitching:  # look before flying on
                 speed *= a.return_look_speed_ratio
             down = self._cruise_down(state)
             target = replace(self.hold, yaw=heading, down=down, forward_speed=speed)
@@ -363,8 +367,12 @@ class VpcAvoider:
         off for ``return_look_s`` instead (``edge_escape_speed_ratio``, event
         ``top_edge_look``) — braking pitches the nose, and a forward view with it, up (a
         descender in the image's top corner from the start, seen in two frames: met at
-        0.32 m without). Not during a vertical escape, nor after one is called off (the
-        object, last seen ``max_hold_s`` before, has passed as far as anything tells)."""
+        0.32 m without); lost below its bottom edge, speed up for ``return_look_s``
+        (``lost_edge_speed_ratio``, event ``bottom_edge_look``), which pitches them down (a
+        climber in the image's bottom corner from the start, just under the view all the
+        way in: met at 0.14 m without). Not during a vertical escape, nor after one is
+        called off (the object, last seen ``max_hold_s`` before, has passed as far as
+        anything tells)."""
         if self._look_yaw is not None or self._escape_down is not None:
             return
         if not self._window_stale(state.time_s):
@@ -378,9 +386,21 @@ class VpcAvoider:
         if side != 0:
             self._start_look(state, events, float(side), "edge_look")
         elif sigma > 0.5 * (view.sigma_min + view.sigma_max):
-            self._brake_until = state.time_s + self.settings.avoidance.return_look_s
+            self._start_pitch_look(state, self._back_off_speed())
             self.counters.brake_looks += 1
             events.append("top_edge_look")
+        else:
+            a, m = self.settings.avoidance, self.settings.model
+            self._start_pitch_look(state, a.lost_edge_speed_ratio * m.forward_speed_mps)
+            self.counters.speed_up_looks += 1
+            events.append("bottom_edge_look")
+
+    def _start_pitch_look(self, state: AircraftState, speed: float) -> None:
+        """Fly ``speed`` (m/s) forward for ``return_look_s``: the speed change pitches a
+        forward view towards an object lost over its top edge (braking, nose up) or its
+        bottom edge (speeding up, nose down)."""
+        self._pitch_look_until = state.time_s + self.settings.avoidance.return_look_s
+        self._pitch_look_speed = speed
 
     def _watching_out_of_view(self) -> bool:
         """RESUME after an object was lost at a limited view's edge for good (its side kept
@@ -635,7 +655,7 @@ class VpcAvoider:
         self._kept_down = None  # (a new engagement decides its own altitude)
         self._look_yaw = None  # (a look that found something has done its job)
         self._look_side = 0.0  # (nor is one due after an engagement from RESUME)
-        self._brake_until = -math.inf
+        self._pitch_look_until = -math.inf
         self.reference = np.array([state.yaw, 0.0, 0.0, sigma_ref, gamma_ref])
         self.mode = Mode.AVOID
         self._engaged_at = state.time_s

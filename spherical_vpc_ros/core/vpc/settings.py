@@ -285,7 +285,9 @@ class AvoidanceSettings:
     # return_look_s (the view sweeps where the object would now be; a detection engages as
     # any other), then flies the old heading. 0 (either): off. Detections that stopped at
     # the view's top edge before the engagement window completed: back off for
-    # return_look_s at edge_escape_speed_ratio instead (the top-edge look; 0 s: off).
+    # return_look_s at edge_escape_speed_ratio instead (the top-edge look; 0 s: off),
+    # which pitches the view up; at its bottom edge, speed up to lost_edge_speed_ratio for
+    # return_look_s (the bottom-edge look), which pitches it down.
     return_look_angle: float = math.radians(60.0)
     return_look_s: float = 2.0
     # While a look turns and holds its heading (the return look, and the look when
