@@ -1358,25 +1358,35 @@ def test_an_object_lost_over_the_top_or_bottom_edge_is_left_vertically(
     assert avoider._hold_target.forward_speed == pytest.approx(0.2 * ratio)
 
 
+RIG_BAND_DEG = (42.0, 138.0, -180.0, 180.0)  # a fisheye pair's: every azimuth, a σ band
+
+
 @pytest.mark.parametrize(
-    ("first_deg", "last_deg", "look"),
+    ("coverage_deg", "first_deg", "last_deg", "look"),
     [
-        ((100.0, 10.0), (113.0, 10.0), "top"),  # over the top edge: back off, nose up
-        ((100.0, -20.0), (108.0, -20.0), "top"),  # at the top edge, still inside it
-        ((80.0, 10.0), (67.0, 10.0), "bottom"),  # under the bottom edge: speed up, nose down
-        ((85.0, -20.0), (71.0, -20.0), "bottom"),  # at the bottom edge, still inside it
-        ((95.0, 10.0), (95.0, 10.0), None),  # lost inside the view: nothing
+        (FORWARD_VIEW_DEG, (100.0, 10.0), (113.0, 10.0), "top"),  # over the top: back off
+        (FORWARD_VIEW_DEG, (100.0, -20.0), (108.0, -20.0), "top"),  # at the top, inside
+        (FORWARD_VIEW_DEG, (80.0, 10.0), (67.0, 10.0), "bottom"),  # under the bottom: speed up
+        (FORWARD_VIEW_DEG, (85.0, -20.0), (71.0, -20.0), "bottom"),  # at the bottom, inside
+        (FORWARD_VIEW_DEG, (95.0, 10.0), (95.0, 10.0), None),  # lost inside the view
+        (RIG_BAND_DEG, (50.0, -70.0), (30.0, -70.0), "bottom"),  # under a rig's band
+        (RIG_BAND_DEG, (130.0, 60.0), (150.0, 60.0), None),  # over it: nothing
+        (RIG_BAND_DEG, (90.0, 120.0), (90.0, 120.0), None),  # lost inside the band
     ],
 )
-def test_an_object_lost_over_a_forward_views_top_or_bottom_edge_is_looked_for_by_pitching(
-    first_deg, last_deg, look
+def test_an_object_lost_over_a_views_top_or_bottom_edge_is_looked_for_by_pitching(
+    coverage_deg, first_deg, last_deg, look
 ):
     """A detection inside the view, one at or over its top (bottom) edge, then none: after
     lost_feature_timeout_s CRUISE backs off (edge_escape_speed_ratio × cruise speed; speeds
     up to lost_edge_speed_ratio × cruise speed) for return_look_s on its heading and
     altitude (top_edge_look; bottom_edge_look), then flies on; lost inside the view it
-    flies on throughout."""
-    avoider = _forward_view_avoider()
+    flies on throughout. A rig that sees every azimuth but a σ band looks for one lost
+    under the band only (a fisheye pair's climber seen at the start just above the front
+    camera's bottom edge was met at 0.22 m); over it, nothing is done."""
+    avoider = VpcAvoider(
+        VpcSettings().with_overrides(avoidance={"coverage_deg": list(coverage_deg)})
+    )
     a = avoider.settings.avoidance
     avoider.step(_state(0.0), _feature(0.0, *first_deg))
     avoider.step(_state(0.04), _feature(0.04, *last_deg))

@@ -165,17 +165,25 @@ def test_lost_below_a_forward_view_the_altitude_is_kept_before_descending_back(m
     assert again["violated_safety"], again["min_range_m"]
 
 
-def test_an_object_seen_at_a_forward_views_bottom_edge_is_looked_for_by_speeding_up(
-    monkeypatch,
+@pytest.mark.parametrize(
+    ("rig", "seed"),
+    [
+        ("forward_camera", 4003252),  # 0.66×, in the image's bottom corner: 0.14 → 1.46 m
+        ("fisheye_rig", 2000638),  # 1.05×, 18° off the nadir, front camera: 0.22 → 1.31 m
+    ],
+)
+def test_an_object_seen_at_a_views_bottom_edge_is_looked_for_by_speeding_up(
+    monkeypatch, rig, seed
 ):
-    """A climber at 0.66×, seen in the first three frames in the image's bottom corner
-    (no edge escape: it was there from the start) and then only just under the view all
-    the way in: speeding up pitches the view down to it (bottom_edge_look), it is seen
-    again and engaged (1.46 m); without the look CRUISE flies on into it (0.14 m). (The
-    draw's own verdict calls it unavoidable — its straight path never enters the view's
-    box; from the run's first detection it is avoidable.)"""
-    model = dataclasses.replace(MODEL, sensor_modes=("forward_camera",))
-    scenario, params = draw_encounter(model, "climbing", 4003252)
+    """A climber seen in the first frames just inside the image's bottom edge (no edge
+    escape: it was there from the start) and then only just under it all the way in:
+    speeding up pitches the view down to it (bottom_edge_look), it is seen again and
+    engaged; without the look CRUISE flies on into it, seen again (if at all) only near
+    the sphere. (The draw's own verdict calls the
+    forward camera's unavoidable — its straight path never enters the view's box; from the
+    run's first detection both are avoidable.)"""
+    model = dataclasses.replace(MODEL, sensor_modes=(rig,))
+    scenario, params = draw_encounter(model, "climbing", seed)
     assert params["cpa_no_avoid_m"] < 0.5
     result = run_scenario(scenario)
     assert not is_unavoidable(scenario, run_detection_state(result))
@@ -191,7 +199,9 @@ def test_an_object_seen_at_a_forward_views_bottom_edge_is_looked_for_by_speeding
 
     monkeypatch.setattr(VpcAvoider, "_start_pitch_look", pass_by)
     without = run_scenario(scenario)
-    assert "engaged" not in [event for _, event in without.events]
+    engaged_at = min(t for t, event in result.events if event == "engaged")
+    later = [t for t, event in without.events if event == "engaged"]
+    assert not later or min(later) > engaged_at + 5.0  # (seen again only at the sphere)
     assert without.metrics["violated_safety"], without.metrics["min_range_m"]
 
 

@@ -370,9 +370,11 @@ class VpcAvoider:
         0.32 m without); lost below its bottom edge, speed up for ``return_look_s``
         (``lost_edge_speed_ratio``, event ``bottom_edge_look``), which pitches them down (a
         climber in the image's bottom corner from the start, just under the view all the
-        way in: met at 0.14 m without). Not during a vertical escape, nor after one is
-        called off (the object, last seen ``max_hold_s`` before, has passed as far as
-        anything tells)."""
+        way in: met at 0.14 m without). A rig that sees every azimuth but a band of σ (a
+        fisheye pair) gets the bottom-edge look only (a climber seen at the start just
+        inside the front camera's bottom edge: 0.22 m without). Not during a vertical
+        escape, nor after one is called off (the object, last seen ``max_hold_s`` before,
+        has passed as far as anything tells)."""
         if self._look_yaw is not None or self._escape_down is not None:
             return
         if not self._window_stale(state.time_s):
@@ -380,12 +382,15 @@ class VpcAvoider:
         _, _, sigma, gamma = self._window[-1]
         view = box_for(self._coverage, sigma, gamma)
         self._window.clear()
-        if not _limited(view) or view.depth(sigma, gamma) >= VIEW_EDGE:
+        if view is None or view.depth(sigma, gamma) >= VIEW_EDGE:
             return
-        side = view.azimuth_edge_side(sigma, gamma)
+        above = sigma > 0.5 * (view.sigma_min + view.sigma_max)
+        if not _limited(view) and above:  # (a rig limited in σ only: its bottom edge only)
+            return
+        side = view.azimuth_edge_side(sigma, gamma) if _limited(view) else 0
         if side != 0:
             self._start_look(state, events, float(side), "edge_look")
-        elif sigma > 0.5 * (view.sigma_min + view.sigma_max):
+        elif above:
             self._start_pitch_look(state, self._back_off_speed())
             self.counters.brake_looks += 1
             events.append("top_edge_look")
