@@ -809,14 +809,14 @@ MUTATIONS = [
     Mutation(
         "no_top_edge_look",
         f"{PKG}/core/vpc/avoider.py",
-        "        elif sigma > 0.5 * (view.sigma_min + view.sigma_max):",
+        "        elif above:",
         "        elif False:",
         COVERAGE_TESTS,
     ),
     Mutation(
         "top_edge_look_also_at_the_bottom_edge",
         f"{PKG}/core/vpc/avoider.py",
-        "        elif sigma > 0.5 * (view.sigma_min + view.sigma_max):",
+        "        elif above:",
         "        elif True:",
         COVERAGE_TESTS,
     ),
@@ -825,6 +825,13 @@ MUTATIONS = [
         f"{PKG}/core/vpc/avoider.py",
         "            speed = self._pitch_look_speed if pitching else self.hold.forward_speed",
         "            speed = self.hold.forward_speed",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
+        "rig_without_the_bottom_edge_look",
+        f"{PKG}/core/vpc/avoider.py",
+        "        if view is None or view.depth(sigma, gamma) >= VIEW_EDGE:",
+        "        if not _limited(view) or view.depth(sigma, gamma) >= VIEW_EDGE:",
         COVERAGE_TESTS,
     ),
     Mutation(
