@@ -837,7 +837,7 @@ MUTATIONS = [
     Mutation(
         "bottom_edge_look_brakes",
         f"{PKG}/core/vpc/avoider.py",
-        "            self._start_pitch_look(state, a.lost_edge_speed_ratio * m.forward_speed_mps)",
+        "            self._start_pitch_look(state, self._lost_edge_speed())",
         "            self._start_pitch_look(state, self._back_off_speed())",
         COVERAGE_TESTS,
     ),

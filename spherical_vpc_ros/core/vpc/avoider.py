@@ -387,7 +387,7 @@ class VpcAvoider:
         above = sigma > 0.5 * (view.sigma_min + view.sigma_max)
         if not _limited(view) and above:  # (a rig limited in σ only: its bottom edge only)
             return
-        side = view.azimuth_edge_side(sigma, gamma) if _limited(view) else 0
+        side = view.azimuth_edge_side(sigma, gamma)  # (0 for a rig: every azimuth)
         if side != 0:
             self._start_look(state, events, float(side), "edge_look")
         elif above:
@@ -395,8 +395,7 @@ class VpcAvoider:
             self.counters.brake_looks += 1
             events.append("top_edge_look")
         else:
-            a, m = self.settings.avoidance, self.settings.model
-            self._start_pitch_look(state, a.lost_edge_speed_ratio * m.forward_speed_mps)
+            self._start_pitch_look(state, self._lost_edge_speed())
             self.counters.speed_up_looks += 1
             events.append("bottom_edge_look")
 
@@ -838,8 +837,8 @@ class VpcAvoider:
         view, last = self._view or self._abandoned_view, self._predicted
         if view is not None and last is not None and view.depth(*last) < VIEW_EDGE:
             events.append("lost_at_view_edge")
-            a, m = self.settings.avoidance, self.settings.model
-            speed = a.lost_edge_speed_ratio * m.forward_speed_mps  # (at a side edge)
+            m = self.settings.model
+            speed = self._lost_edge_speed()  # (at a side edge)
             down, heading = self._flown_on_down(state), self._away_heading(state)
             if view.azimuth_edge_side(*last) == 0:  # over the top or bottom edge
                 speed = m.forward_speed_mps
@@ -912,6 +911,12 @@ class VpcAvoider:
         """Forward speed (m/s) of a back-off: ``edge_escape_speed_ratio`` × cruise speed."""
         a, m = self.settings.avoidance, self.settings.model
         return a.edge_escape_speed_ratio * m.forward_speed_mps
+
+    def _lost_edge_speed(self) -> float:
+        """Forward speed (m/s) flown on past an object lost at a side edge, and of the
+        bottom-edge look: ``lost_edge_speed_ratio`` × cruise speed."""
+        a, m = self.settings.avoidance, self.settings.model
+        return a.lost_edge_speed_ratio * m.forward_speed_mps
 
     def _side_escape_backs_off(self, state: AircraftState) -> bool:
         """Before ``_backoff_until``, with the object (as last seen or predicted) forward
