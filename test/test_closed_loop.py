@@ -105,10 +105,16 @@ def test_camera_section_tracks_the_spiral_like_the_virtual_point():
 def test_same_seed_same_metrics_other_seed_other_noise():
     a, b = _run("fig5", seed=11), _run("fig5", seed=11)
     c = _run("fig5", seed=12)
-    deterministic = ("min_range_m", "stop_time_s", "final_feature_error_deg", "solver_failures")
-    assert {k: a.metrics[k] for k in deterministic} == {k: b.metrics[k] for k in deterministic}
-    assert np.array_equal(a.series["sigma_meas"], b.series["sigma_meas"], equal_nan=True)
-    assert not np.array_equal(a.series["sigma_meas"], c.series["sigma_meas"], equal_nan=True)
+    # The same run to floating-point reproducibility: BLAS kernels may round a sum in another
+    # order when an array lands at another alignment (seen once, 8e-15 in a feature error on
+    # CI's machine). A seeding fault is ≈ the feature noise (0.1° ≈ 1.7e-3 rad), far above.
+    for k in ("min_range_m", "stop_time_s", "final_feature_error_deg"):
+        assert a.metrics[k] == pytest.approx(b.metrics[k], rel=1e-9, abs=1e-12), k
+    assert a.metrics["solver_failures"] == b.metrics["solver_failures"]
+    np.testing.assert_allclose(a.series["sigma_meas"], b.series["sigma_meas"], rtol=0, atol=1e-9)
+    n = min(len(a.series["t"]), len(c.series["t"]))  # another seed stops at another time
+    other_noise = np.abs(a.series["sigma_meas"][:n] - c.series["sigma_meas"][:n])
+    assert np.nanmax(other_noise) > 1e-4
 
 
 def test_plant_step_is_converged():
