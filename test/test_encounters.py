@@ -26,6 +26,7 @@ from spherical_vpc_ros.sim.encounters import (
     is_unavoidable,
     straight_detection_state,
     time_to_sphere,
+    warning_time,
 )
 from spherical_vpc_ros.sim.plant import PlantCommand, PlantParameters, PlantState, QuadrotorPlant
 
@@ -538,3 +539,18 @@ def test_the_detection_range_is_the_distance_at_the_start(name):
         scenario, params = draw_encounter(MODEL, name, seed)
         offset = np.subtract(scenario.object.position_ned, scenario.aircraft.position_ned)
         assert params["detection_range_m"] == pytest.approx(float(np.linalg.norm(offset)))
+
+
+def test_the_warning_is_the_straight_line_time_from_the_first_detection_to_the_sphere():
+    """Written out: a crosser 0.3 m off the line of sight, 2 m out, closing at 0.5 m/s
+    enters a 0.5 m sphere when its along-track distance is √(0.5² − 0.3²) = 0.4 m, after
+    (2 − 0.4) / 0.5 = 3.2 s; one passing 0.6 m off never does; inside or broken before: 0."""
+    close = _close_head_on()
+    assert close.object.safety_radius_m == 0.5
+    crossing = DetectionState(1.0, (2.0, 0.3, 0.0), (-0.5, 0.0, 0.0), 2.0)
+    assert warning_time(close, crossing) == pytest.approx(3.2)
+    passing = DetectionState(1.0, (2.0, 0.0, 0.6), (-0.5, 0.0, 0.0), 2.0)
+    assert warning_time(close, passing) == math.inf
+    assert warning_time(close, _detected_at(0.45, 0.8)) == 0.0
+    assert warning_time(close, DetectionState(5.0, (0.8, 0, 0), (0.5, 0, 0), 0.3)) == 0.0
+    assert math.isnan(warning_time(close, None))

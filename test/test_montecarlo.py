@@ -36,7 +36,7 @@ COLUMNS = {
     "speed_ratio", "bearing_deg", "climb_deg", "detection_range_m", "miss_target_m",
     "sensor_mode", "delay_s", "miss_probability", "cpa_no_avoid_m", "min_range_m",
     "violated_safety", "stop_time_s", "resumed", "time_in_avoidance_s",
-    "altitude_excursion_m", "extra_path_m", "solver_failures", "wall_time_s",
+    "altitude_excursion_m", "extra_path_m", "solver_failures", "wall_time_s", "warning_s",
 }  # fmt: skip
 
 
@@ -293,3 +293,32 @@ def test_a_run_without_a_detection_is_unavoidable_whatever_the_geometry_says(mod
     _, params = draw_encounter(model, "head_on", 0)
     assert not params["unavoidable"] and not seen["unavoidable"]
     assert unseen["unavoidable"] and unseen["outside_coverage"]
+
+
+def test_violations_inside_the_envelopes_detection_bound_are_counted_in_stats_and_report(model):
+    """Warned: avoidable and first detected ≥ ENVELOPE_WARNING_S before the sphere. An
+    unavoidable row, a late detection, a missing or NaN warning are not among them; each
+    run carries its warning, finite from a detection the straight line brings into R."""
+    rows = montecarlo.run_batch(model, plan(model, 6))
+    assert all(r["warning_s"] >= 0.0 for r in rows if math.isfinite(r["first_detection_s"]))
+    bound = montecarlo_report.ENVELOPE_WARNING_S
+    cases = [  # (violated, unavoidable, warning)
+        (True, False, bound),
+        (True, False, bound - 0.01),
+        (True, True, 5.0),
+        (False, False, 3.0),
+        (True, False, math.nan),
+        (True, False, None),
+    ]
+    for row, (violated, unavoidable, warning) in zip(rows, cases, strict=True):
+        row["violated_safety"], row["unavoidable"], row["warning_s"] = (
+            violated,
+            unavoidable,
+            warning,
+        )
+    del rows[5]["warning_s"]
+    stats = campaign_stats(rows)
+    group = stats["overall"]
+    assert (group["warned_runs"], group["warned_violations"]) == (2, 1)
+    assert group["warned_violation_rate_95ci"] == list(violation_interval(1, 2))
+    assert "| 1 / 2 [" in montecarlo_report._markdown(stats, "t", False)

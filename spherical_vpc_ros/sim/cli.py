@@ -160,7 +160,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
 
     from spherical_vpc_ros.sim.encounters import EncounterModel
     from spherical_vpc_ros.sim.montecarlo import run_campaign
-    from spherical_vpc_ros.sim.montecarlo_report import write_report
+    from spherical_vpc_ros.sim.montecarlo_report import ENVELOPE_WARNING_S, write_report
     from spherical_vpc_ros.sim.scenario import load_scenario
 
     model_path = args.model or default_encounter_model()
@@ -186,7 +186,9 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         f"{overall['runs']} encounters in {time.perf_counter() - start:.0f} s: "
         f"{overall['violations']} violations (95 % CI {low:.3f}–{high:.3f}), "
         f"{overall['errors']} errors, {overall['solver_failures']} solver failures; "
-        f"{overall['unavoidable']} unavoidable ({overall['unavoidable_violations']} violated)"
+        f"{overall['unavoidable']} unavoidable ({overall['unavoidable_violations']} violated); "
+        f"warned ≥ {ENVELOPE_WARNING_S:g} s: {overall['warned_violations']} violations in "
+        f"{overall['warned_runs']}"
     )
     for name, group in stats["by_class"].items():
         miss = group["miss_distance_m"] or {}

@@ -469,6 +469,20 @@ def straight_detection_state(scenario: Scenario, time_s: float) -> DetectionStat
     return DetectionState(time_s, as_triple(r0 + v_rel * time_s), as_triple(v_rel), closest)
 
 
+def warning_time(scenario: Scenario, detection: DetectionState | None) -> float:
+    """Seconds from the avoider's first detection until the object, both flying straight on
+    from the true state then, comes inside the safety sphere: the warning the sensor gave
+    (0 if inside already or broken before; inf if it never comes in; nan: no detection)."""
+    if detection is None:
+        return math.nan
+    radius = scenario.object.safety_radius_m
+    r0, v_rel = np.array(detection.relative_position), np.array(detection.relative_velocity)
+    if detection.closest_before_m < radius or float(r0 @ r0) <= radius**2:
+        return 0.0
+    crossing = _sphere_crossing(r0, v_rel, radius)
+    return math.inf if crossing is None else crossing[0]
+
+
 def is_unavoidable(scenario: Scenario, detection: DetectionState | None) -> bool:
     """Does physics leave no escape from the avoider's first detection on? Yes if there was
     none, if the sphere was broken before it, or if at some instant τ after it the object,

@@ -43,6 +43,7 @@ from spherical_vpc_ros.sim.encounters import (
     as_triple,
     draw_encounter,
     is_unavoidable,
+    warning_time,
 )
 from spherical_vpc_ros.sim.escape_oracle import escape_from_first_detection
 from spherical_vpc_ros.sim.scenario import Scenario
@@ -98,6 +99,7 @@ def run_encounter(
         detected = row["first_detection_s"]
         row["outside_coverage"] = not detected < params["cpa_no_avoid_time_s"]
         row["unavoidable"] = is_unavoidable(scenario, detection)
+        row["warning_s"] = warning_time(scenario, detection)
         # A violation the verdict leaves avoidable: did any escape exist (sim.escape_oracle)?
         escape = None
         if row["violated_safety"] and not row["unavoidable"]:
@@ -187,7 +189,7 @@ def _failed_outcome() -> dict[str, Any]:
         "evasions": 0, "time_in_avoidance_s": nan, "altitude_excursion_m": nan,
         "min_altitude_m": nan, "extra_path_m": nan, "solver_failures": 0,
         "solver_ms_median": None, "duration_s": nan, "roc_cost": [], "roc_safe": [],
-        "best_escape_m": nan,
+        "best_escape_m": nan, "warning_s": nan,
     }  # fmt: skip
 
 

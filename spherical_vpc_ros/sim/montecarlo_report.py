@@ -25,6 +25,11 @@ from scipy.stats import binomtest
 #: Object-speed bands (multiples of the aircraft's speed) of the violation-rate plot.
 SPEED_BANDS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0)
 
+#: The warning (s) of the stated envelope's detection bound: the avoider's first detection
+#: at least this long before the object, both flying straight on, would enter the sphere
+#: (row ``warning_s``, sim.encounters.warning_time). Less is a detection at the sphere.
+ENVELOPE_WARNING_S = 0.2
+
 
 def violation_interval(violations: int, runs: int) -> tuple[float, float]:
     """Exact 95 % interval of the violation probability."""
@@ -41,6 +46,13 @@ def _no_escape_found(row: dict[str, Any]) -> bool:
     return best is not None and math.isfinite(best) and best < row["safety_radius_m"]
 
 
+def _warned(row: dict[str, Any]) -> bool:
+    """Was the object first detected at least ENVELOPE_WARNING_S before it would enter the
+    sphere? (False where unknown: rows of older campaigns.)"""
+    warning = row.get("warning_s")
+    return warning is not None and warning >= ENVELOPE_WARNING_S  # nan compares False
+
+
 def _group_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
     ok = [r for r in rows if not r["error"]]
     n = len(ok)
@@ -51,6 +63,8 @@ def _group_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
     avoidable = [r for r in ok if not r.get("unavoidable", False)]
     avoidable_violations = sum(bool(r["violated_safety"]) for r in avoidable)
     at_the_limit = sum(bool(r["violated_safety"]) and _no_escape_found(r) for r in avoidable)
+    warned = [r for r in avoidable if _warned(r)]
+    warned_violations = sum(bool(r["violated_safety"]) for r in warned)
 
     def quantiles(values: np.ndarray) -> dict[str, float] | None:
         if len(values) == 0:
@@ -76,6 +90,11 @@ def _group_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
         ),
         # ... of which no constant full-effort escape kept the sphere (sim.escape_oracle)
         "avoidable_violations_no_escape_found": at_the_limit,
+        # ... inside the envelope's detection bound (first detected ≥ ENVELOPE_WARNING_S
+        # before the straight-line sphere entry)
+        "warned_runs": len(warned),
+        "warned_violations": warned_violations,
+        "warned_violation_rate_95ci": list(violation_interval(warned_violations, len(warned))),
         "miss_distance_m": quantiles(miss),
         "cpa_no_avoid_m_max": float(column("cpa_no_avoid_m").max()) if n else None,
         "stop_rate": reasons.count("stopped") / n if n else None,  # J_OPT ≤ ε
@@ -247,14 +266,19 @@ def _markdown(stats: dict[str, Any], title: str, with_roc: bool) -> str:
         "violations, and apart. Of the avoidable violations, those marked 'no escape "
         "found' broke the sphere under every constant full-effort command flown from the "
         "true state at the first detection with the object's motion known "
-        "(sim.escape_oracle): at the physical limit as far as that search tells.",
+        "(sim.escape_oracle): at the physical limit as far as that search tells. "
+        f"Warned ≥ {ENVELOPE_WARNING_S:g} s: the avoidable encounters first detected at "
+        f"least {ENVELOPE_WARNING_S:g} s before the object, both flying straight on from "
+        "then, would enter the sphere (the envelope's detection bound), and their "
+        "violations.",
         "",
         "| class | runs | violations | rate [95 % CI] | unavoidable (violated) | "
-        "avoidable violations [95 % CI] | miss min / p5 / median (m) | "
-        "stopped (J ≤ ε) | timed out | "
+        "avoidable violations [95 % CI] | "
+        f"warned ≥ {ENVELOPE_WARNING_S:g} s: violations / runs [95 % CI] | "
+        "miss min / p5 / median (m) | stopped (J ≤ ε) | timed out | "
         "resumed | avoiding median (s) | alt. excursion p95 (m) | extra path median (m) | "
         "solver failures |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     groups = [*stats["by_class"].items(), ("**all**", stats["overall"])]
     for name, g in groups:
@@ -265,6 +289,9 @@ def _markdown(stats: dict[str, Any], title: str, with_roc: bool) -> str:
             f"{g['unavoidable']} ({g['unavoidable_violations']}) | {g['avoidable_violations']} "
             f"{_no_escape_note(g)}[{g['avoidable_violation_rate_95ci'][0]:.3f}, "
             f"{g['avoidable_violation_rate_95ci'][1]:.3f}] | "
+            f"{g['warned_violations']} / {g['warned_runs']} "
+            f"[{g['warned_violation_rate_95ci'][0]:.3f}, "
+            f"{g['warned_violation_rate_95ci'][1]:.3f}] | "
             f"{_fmt(miss.get('min'))} / {_fmt(miss.get('p5'))} / {_fmt(miss.get('median'))} | "
             f"{_fmt(g['stop_rate'])} | {_fmt(g['timeout_rate'])} | {_fmt(g['resumed_rate'])} | "
             f"{_fmt((g['time_in_avoidance_s'] or {}).get('median'), 1)} | "
