@@ -776,6 +776,22 @@ MUTATIONS = [
         '    return best is not None and math.isfinite(best) and best > row["safety_radius_m"]',
         ("test/test_montecarlo.py",),
     ),
+    # The envelope's detection bound: a warning of exactly the bound is inside it
+    Mutation(
+        "warned_bound_exclusive",
+        f"{PKG}/sim/montecarlo_report.py",
+        "    return warning is not None and warning >= ENVELOPE_WARNING_S  # nan compares False",
+        "    return warning is not None and warning > ENVELOPE_WARNING_S  # nan compares False",
+        ("test/test_montecarlo.py",),
+    ),
+    # The warning runs to the sphere's entry, not its exit
+    Mutation(
+        "warning_to_the_sphere_exit",
+        f"{PKG}/sim/encounters.py",
+        "    return math.inf if crossing is None else crossing[0]\n\n\ndef is_unavoidable",
+        "    return math.inf if crossing is None else crossing[1]\n\n\ndef is_unavoidable",
+        ("test/test_encounters.py",),
+    ),
     # The LQRI's reference feed-forward
     Mutation(
         "lqri_feed_forward_sign_flipped",
