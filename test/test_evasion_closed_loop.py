@@ -97,5 +97,7 @@ def test_the_deferred_check_gives_the_same_flight_whether_or_not_the_caller_runs
     finished_at_once = run_scenario(scenario)
     assert any(name == "evasion" for _, name in finished_at_once.events)
     assert finished_at_once.events == left_to_the_next_step.events
-    for key in ("north", "east", "down", "yaw"):
-        assert np.array_equal(finished_at_once.series[key], left_to_the_next_step.series[key])
+    for key in ("north", "east", "down", "yaw"):  # to the last bits' reproducibility
+        np.testing.assert_allclose(
+            finished_at_once.series[key], left_to_the_next_step.series[key], rtol=0, atol=1e-9
+        )

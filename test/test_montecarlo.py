@@ -70,8 +70,20 @@ def test_serial_and_dask_localcluster_give_identical_rows(model, tmp_path):
 def test_same_outcomes_notices_a_changed_result(model, tmp_path):
     rows = run_campaign(model, 2, tmp_path, scheduler="serial", progress=False)
     changed = [dict(rows[0]), rows[1]]
-    changed[0]["min_range_m"] += 1e-9
+    changed[0]["min_range_m"] += 1e-6
     assert same_outcomes(rows, rows) and not same_outcomes(rows, changed)
+    # the last bits of a float (another rounding order) are the same outcome, NaN is NaN,
+    # and a list of floats (the ROC samples) is compared the same way
+    rounded = [dict(rows[0]), rows[1]]
+    rounded[0]["min_range_m"] *= 1 + 4e-16
+    rounded[0]["roc_cost"] = [c * (1 + 4e-16) for c in rows[0]["roc_cost"]]
+    assert same_outcomes(rows, rounded)
+    other_roc = [dict(rows[0]), rows[1]]
+    other_roc[0]["roc_cost"] = [*rows[0]["roc_cost"][:-1], rows[0]["roc_cost"][-1] + 1e-3]
+    assert rows[0]["roc_cost"] and not same_outcomes(rows, other_roc)
+    nan_row = [dict(rows[0], best_escape_m=math.nan), rows[1]]
+    assert same_outcomes(nan_row, [dict(nan_row[0]), rows[1]])
+    assert not same_outcomes(nan_row, [dict(rows[0], best_escape_m=0.3), rows[1]])
 
 
 def test_an_interrupted_campaign_resumes_without_redoing_encounters(model, tmp_path):

@@ -217,18 +217,29 @@ def _stop_decision_samples(result: SimulationResult) -> tuple[list[float], list[
 
 
 def same_outcomes(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> bool:
-    """True if two campaigns' rows agree in everything but :data:`TIMING_COLUMNS`."""
+    """True if two campaigns' rows agree in everything but :data:`TIMING_COLUMNS`, floats
+    to :data:`OUTCOME_REL_TOL` (the last bits a BLAS or SIMD kernel may round otherwise
+    when an array lands at another alignment; any change of behaviour is far above)."""
 
-    def key(row: dict[str, Any]) -> dict[str, Any]:
-        return {k: _comparable(v) for k, v in row.items() if k not in TIMING_COLUMNS}
+    def agree(x: dict[str, Any], y: dict[str, Any]) -> bool:
+        keys = x.keys() - TIMING_COLUMNS
+        return keys == y.keys() - TIMING_COLUMNS and all(_same_value(x[k], y[k]) for k in keys)
 
-    return len(a) == len(b) and all(key(x) == key(y) for x, y in zip(a, b, strict=True))
+    return len(a) == len(b) and all(agree(x, y) for x, y in zip(a, b, strict=True))
 
 
-def _comparable(value: Any) -> Any:
-    if isinstance(value, float) and math.isnan(value):
-        return "nan"  # NaN ≠ NaN, but two NaN results are the same result
-    return value
+#: Relative tolerance of :func:`same_outcomes` on floats.
+OUTCOME_REL_TOL = 1e-9
+
+
+def _same_value(x: Any, y: Any) -> bool:
+    if isinstance(x, float) and isinstance(y, float):
+        if math.isnan(x) or math.isnan(y):
+            return math.isnan(x) and math.isnan(y)  # two NaN results are the same result
+        return math.isclose(x, y, rel_tol=OUTCOME_REL_TOL, abs_tol=1e-12)
+    if isinstance(x, list | tuple) and isinstance(y, list | tuple):
+        return len(x) == len(y) and all(_same_value(u, v) for u, v in zip(x, y, strict=True))
+    return bool(x == y)
 
 
 # ------------------------------------------------------------------ storage
