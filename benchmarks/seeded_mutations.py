@@ -784,12 +784,12 @@ MUTATIONS = [
         "    return warning is not None and warning > ENVELOPE_WARNING_S  # nan compares False",
         ("test/test_montecarlo.py",),
     ),
-    # The warning runs to the sphere's entry, not its exit
+    # The warning (and the time to the sphere) runs to the sphere's entry, not its exit
     Mutation(
         "warning_to_the_sphere_exit",
         f"{PKG}/sim/encounters.py",
-        "    return math.inf if crossing is None else crossing[0]\n\n\ndef is_unavoidable",
-        "    return math.inf if crossing is None else crossing[1]\n\n\ndef is_unavoidable",
+        "    return math.inf if crossing is None else crossing[0]",
+        "    return math.inf if crossing is None else crossing[1]",
         ("test/test_encounters.py",),
     ),
     # The LQRI's reference feed-forward

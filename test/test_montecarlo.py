@@ -310,7 +310,7 @@ def test_a_run_without_a_detection_is_unavoidable_whatever_the_geometry_says(mod
 def test_violations_inside_the_envelopes_detection_bound_are_counted_in_stats_and_report(model):
     """Warned: avoidable and first detected ≥ ENVELOPE_WARNING_S before the sphere. An
     unavoidable row, a late detection, a missing or NaN warning are not among them; each
-    run carries its warning, finite from a detection the straight line brings into R."""
+    run with a detection carries a warning ≥ 0 (inf: the straight line never brings it in)."""
     rows = montecarlo.run_batch(model, plan(model, 6))
     assert all(r["warning_s"] >= 0.0 for r in rows if math.isfinite(r["first_detection_s"]))
     bound = montecarlo_report.ENVELOPE_WARNING_S
@@ -323,11 +323,7 @@ def test_violations_inside_the_envelopes_detection_bound_are_counted_in_stats_an
         (True, False, None),
     ]
     for row, (violated, unavoidable, warning) in zip(rows, cases, strict=True):
-        row["violated_safety"], row["unavoidable"], row["warning_s"] = (
-            violated,
-            unavoidable,
-            warning,
-        )
+        row.update(violated_safety=violated, unavoidable=unavoidable, warning_s=warning)
     del rows[5]["warning_s"]
     stats = campaign_stats(rows)
     group = stats["overall"]

@@ -234,15 +234,20 @@ def _sphere_crossing(
     return (-b - root) / (2 * a), (-b + root) / (2 * a)
 
 
-def time_to_sphere(scenario: Scenario) -> float:
-    """Seconds from the first possible detection until the object, both flying straight
-    on, comes inside the safety sphere (0 if already inside; inf if it never does)."""
-    r0, v_rel = _straight_relative_motion(scenario, from_detection=True)
-    radius = scenario.object.safety_radius_m
+def _time_to_enter(r0: np.ndarray, v_rel: np.ndarray, radius: float) -> float:
+    """Seconds until an object at ``r0`` moving at ``v_rel`` (both flying straight on)
+    comes inside the sphere: 0 if already inside, inf if it never does."""
     if float(r0 @ r0) <= radius**2:
         return 0.0
     crossing = _sphere_crossing(r0, v_rel, radius)
     return math.inf if crossing is None else crossing[0]
+
+
+def time_to_sphere(scenario: Scenario) -> float:
+    """Seconds from the first possible detection until the object, both flying straight
+    on, comes inside the safety sphere (0 if already inside; inf if it never does)."""
+    r0, v_rel = _straight_relative_motion(scenario, from_detection=True)
+    return _time_to_enter(r0, v_rel, scenario.object.safety_radius_m)
 
 
 def first_in_view(scenario: Scenario, until_s: float, step_s: float = 0.04) -> float:
@@ -476,11 +481,10 @@ def warning_time(scenario: Scenario, detection: DetectionState | None) -> float:
     if detection is None:
         return math.nan
     radius = scenario.object.safety_radius_m
-    r0, v_rel = np.array(detection.relative_position), np.array(detection.relative_velocity)
-    if detection.closest_before_m < radius or float(r0 @ r0) <= radius**2:
+    if detection.closest_before_m < radius:
         return 0.0
-    crossing = _sphere_crossing(r0, v_rel, radius)
-    return math.inf if crossing is None else crossing[0]
+    r0, v_rel = np.array(detection.relative_position), np.array(detection.relative_velocity)
+    return _time_to_enter(r0, v_rel, radius)
 
 
 def is_unavoidable(scenario: Scenario, detection: DetectionState | None) -> bool:
