@@ -43,15 +43,15 @@ MUTATIONS = [
     Mutation(
         "altitude_returned_at_once_after_a_j_opt_stop",
         f"{PKG}/core/vpc/avoider.py",
-        '        kept = limited and event == "stopped"  # (J_OPT ≤ ε)',
-        "        kept = False",
+        '            event == "stopped"  # (J_OPT ≤ ε)\n',
+        "            False  # (J_OPT ≤ ε)\n",
         ("test/test_avoider.py",),
     ),
     Mutation(
         "altitude_kept_after_every_limited_view_stop",
         f"{PKG}/core/vpc/avoider.py",
-        '        kept = limited and event == "stopped"  # (J_OPT ≤ ε)',
-        "        kept = limited",
+        "        kept = limited and (\n",
+        "        kept = limited or (\n",
         ("test/test_avoider.py",),
     ),
     Mutation(
@@ -678,8 +678,8 @@ MUTATIONS = [
     Mutation(
         "sphere_broken_before_detection_called_avoidable",
         f"{PKG}/sim/encounters.py",
-        "    if detection.closest_before_m < radius:",
-        "    if False:",
+        "    if detection.closest_before_m < radius:\n        return True\n",
+        "    if False:\n        return True\n",
         ("test/test_encounters.py",),
     ),
     Mutation(
@@ -967,7 +967,7 @@ MUTATIONS = [
     Mutation(
         "lost_at_a_side_edge_flown_on_at_cruise_speed",
         f"{PKG}/core/vpc/avoider.py",
-        "            speed = a.lost_edge_speed_ratio * m.forward_speed_mps  # (at a side edge)",
+        "            speed = self._lost_edge_speed()  # (at a side edge)",
         "            speed = m.forward_speed_mps  # (at a side edge)",
         COVERAGE_TESTS,
     ),
