@@ -1150,6 +1150,13 @@ MUTATIONS = [
         ("test/test_avoider.py",),
     ),
     Mutation(
+        "lost_over_an_edge_ahead_flown_on_at_cruise_speed",
+        f"{PKG}/core/vpc/avoider.py",
+        "                    speed = self._back_off_speed()\n",
+        "                    speed = m.forward_speed_mps\n",
+        COVERAGE_TESTS,
+    ),
+    Mutation(
         "side_escape_climb_backs_off_before_the_engagement",
         f"{PKG}/core/vpc/avoider.py",
         "        if self._early_side or (self._side_escape",

@@ -66,7 +66,7 @@ vpc_avoider:
       edge_escape_altitude_m: 0.6
       # the vertical-speed loop of the edge escape and of the altitude guard: stiff, so that the thrust bound sets how fast it reaches the v_z bound or brakes a descent [1/s] (range 0.1 … 100)
       escape_vertical_speed_gain: 8.0
-      # forward speed during the edge escape (until the object is lost at the view's edge or the stop) and the top-edge look, as a multiple of model.forward_speed_mps: −1 backs off at cruise speed, 0 stops, 1 flies on (range -1 … 1)
+      # forward speed during the edge escape (until the object is lost at the view's edge or the stop), the top-edge look and HOLD after a loss over the view's top or bottom edge forward of the beam, as a multiple of model.forward_speed_mps: −1 backs off at cruise speed, 0 stops, 1 flies on (range -1 … 1)
       edge_escape_speed_ratio: -1.0
       # side-step of an edge entry at a side (azimuth) edge: lateral speed away from the object, this × model.forward_speed_mps × |sin γ₀|, for edge_sidestep_s from its first detection; 0 = off (range 0 … 2)
       edge_sidestep_speed_ratio: 1.5

@@ -1329,15 +1329,21 @@ def test_the_vpc_starts_from_the_compensators_yaw_rate_only_when_compensating(
         ((100.0, 10.0, 116.0, 10.0), {"lost_edge_escape_altitude_m": 0.0}, 1.0),  # off
         ((80.0, 10.0, 64.0, 10.0), {"max_altitude_m": 1.3}, 1.3),  # the band's ceiling
         ((80.0, 20.0, 80.0, 44.0), {"lost_edge_speed_ratio": 1.0}, 1.0),  # at cruise speed
+        ((80.0, 10.0, 64.0, 10.0), {"edge_escape_speed_ratio": 0.5}, 1.6),  # slower, on
+        # under a fisheye pair's band aft of the beam: its side escape's 0.6 m climb, 0.6 more
+        ((50.0, 120.0, 34.0, 120.0), {"coverage_deg": [42.0, 138.0, -180.0, 180.0]}, 2.2),
     ],
-    ids=["top", "bottom", "side", "off", "ceiling", "side-cruise-speed"],
+    ids=["top", "bottom", "side", "off", "ceiling", "side-cruise-speed", "ratio", "aft"],
 )
 def test_an_object_lost_over_the_top_or_bottom_edge_is_left_vertically(
     path_deg, overrides, held_altitude_m
 ):
-    """Engaged inside a forward view at 1 m, the object drifts out of it along ``path_deg``
-    (σ, γ from → to) and is lost: HOLD flies on, lost_edge_escape_altitude_m (0.6 m)
-    further from it vertically when it went over the top or bottom edge."""
+    """Engaged inside a forward view at 1 m (or a fisheye pair's σ band), the object drifts
+    out of it along ``path_deg`` (σ, γ from → to) and is lost: HOLD flies on,
+    lost_edge_escape_altitude_m (0.6 m) further from it vertically when it went over the
+    top or bottom edge — backing off at edge_escape_speed_ratio (−1) × cruise speed while
+    forward of the beam (it may be closing on a steep line of sight), at cruise speed aft
+    of it; turned away at a side edge."""
     sigma0, gamma0, sigma1, gamma1 = path_deg
     avoider = _forward_view_avoider(**overrides)
     t, _ = _engage(avoider, sigma0, gamma0)
@@ -1350,11 +1356,16 @@ def test_an_object_lost_over_the_top_or_bottom_edge_is_left_vertically(
     assert any("lost_at_view_edge" in o.events for o in lost)
     assert avoider.mode is Mode.HOLD and avoider._hold_target is not None
     assert -avoider._hold_target.down == pytest.approx(held_altitude_m)
-    # over the top or bottom: on the present heading (0) at cruise speed; at the side:
-    # turned away, at lost_edge_speed_ratio × cruise speed
+    # over the top or bottom: on the present heading (0), backing off forward of the beam;
+    # at the side: turned away, at lost_edge_speed_ratio × cruise speed
     over_an_edge = path_deg[1] == path_deg[3]
     assert (avoider._hold_target.yaw == pytest.approx(0.0)) is over_an_edge
-    ratio = 1.0 if over_an_edge else overrides.get("lost_edge_speed_ratio", 2.0)
+    if not over_an_edge:
+        ratio = overrides.get("lost_edge_speed_ratio", 2.0)
+    elif abs(path_deg[3]) < 90.0:
+        ratio = overrides.get("edge_escape_speed_ratio", -1.0)
+    else:
+        ratio = 1.0
     assert avoider._hold_target.forward_speed == pytest.approx(0.2 * ratio)
 
 

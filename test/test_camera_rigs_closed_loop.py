@@ -205,23 +205,37 @@ def test_an_object_seen_at_a_views_bottom_edge_is_looked_for_by_speeding_up(
     assert without.metrics["violated_safety"], without.metrics["min_range_m"]
 
 
-def test_an_object_back_in_view_after_a_loss_out_of_view_is_engaged_at_once():
+def test_a_descender_lost_over_the_top_edge_ahead_is_seen_again_while_hold_backs_off(
+    monkeypatch,
+):
     """A descender at 0.8× that enters the view 0.8 s before the sphere on its drawn path
     (so the draw calls it unavoidable), seen a little earlier in the run (the run's own
-    verdict: avoidable): escaped, lost at the view's edge, not seen for max_hold_s, then
-    back in view while RESUME flew on — ignored until the re-arm it was met at 0.30 m;
-    engaged at once it is kept."""
+    verdict: avoidable): escaped, then lost over the view's top edge ahead. HOLD backs off
+    (edge_escape_speed_ratio), which turns its line of sight back into the view: it is
+    seen again in the same engagement, before any stop, and the sphere is kept. Flying on
+    at cruise speed instead (stop 38's HOLD) it is not seen again before the loss
+    becomes a stop (stopped_passed_out_of_view; RESUME's engaging at once then kept it,
+    a rule tested on its own in test_avoider)."""
     model = dataclasses.replace(MODEL, sensor_modes=("forward_camera",))
     scenario, params = draw_encounter(model, "descending", 1001060)
     assert params["cpa_no_avoid_m"] < 0.5
     result = run_scenario(scenario)
     assert not is_unavoidable(scenario, run_detection_state(result))
     events = [event for _, event in result.events]
-    assert "stopped_passed_out_of_view" in events
-    assert events.index("engaged", events.index("stopped_passed_out_of_view")) < (
-        events.index("rearmed") if "rearmed" in events else len(events)
-    )
+    first_stop = min(i for i, e in enumerate(events) if e.startswith("stopped"))
+    assert events.index("lost_at_view_edge") < events.index("reacquired") < first_stop
     assert not result.metrics["violated_safety"], result.metrics["min_range_m"]
+
+    lost_target = VpcAvoider._lost_target
+
+    def flying_on(self, state, events):
+        condition = lost_target(self, state, events)
+        return dataclasses.replace(condition, forward_speed=abs(condition.forward_speed))
+
+    monkeypatch.setattr(VpcAvoider, "_lost_target", flying_on)
+    without = [event for _, event in run_scenario(scenario).events]
+    first_stop = min(i for i, e in enumerate(without) if e.startswith("stopped"))
+    assert "reacquired" not in without[:first_stop]
 
 
 def test_an_object_a_forward_camera_never_sees_is_flagged_not_counted():

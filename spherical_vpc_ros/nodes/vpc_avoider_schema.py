@@ -183,8 +183,9 @@ DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "avoidance.edge_escape_speed_ratio": (
         "",
         "forward speed during the edge escape (until the object is lost at the view's edge "
-        "or the stop) and the top-edge look, as a multiple of model.forward_speed_mps: −1 "
-        "backs off at cruise speed, 0 stops, 1 flies on",
+        "or the stop), the top-edge look and HOLD after a loss over the view's top or bottom "
+        "edge forward of the beam, as a multiple of model.forward_speed_mps: −1 backs off at "
+        "cruise speed, 0 stops, 1 flies on",
         -1.0,
         1.0,
     ),

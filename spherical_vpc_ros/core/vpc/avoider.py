@@ -832,7 +832,8 @@ class VpcAvoider:
         keep flying at the present altitude, on a heading away from where it was last seen,
         at ``lost_edge_speed_ratio`` × cruise speed (it may still be closing, out of sight);
         one lost over its top or bottom edge: the present heading, further from it
-        vertically (``lost_edge_escape_altitude_m``)."""
+        vertically (``lost_edge_escape_altitude_m``) — backing off
+        (``edge_escape_speed_ratio``) while it was forward of the beam."""
         # (A view given up still tells where the object left it.)
         view, last = self._view or self._abandoned_view, self._predicted
         if view is not None and last is not None and view.depth(*last) < VIEW_EDGE:
@@ -847,6 +848,13 @@ class VpcAvoider:
                 # it goes, flew with one crossing overhead (docs/simulation.md).
                 down = self._further_away_vertically(down, above=last[0] > math.pi / 2)
                 heading = state.yaw
+                if abs(wrap_scalar(float(last[1]))) < math.pi / 2:
+                    # Ahead and off the horizon, it may be closing on a steep line of
+                    # sight (a climber or descender faster vertically than the aircraft,
+                    # which the vertical step alone does not leave): backing off moves
+                    # across that line of sight ((1 − r)·v·sin δ, δ its elevation) and turns it
+                    # back towards the view; flying on closes (docs/simulation.md).
+                    speed = self._back_off_speed()
             return FlightCondition(heading, down, speed)
         return FlightCondition(
             self.reference[0] if self.reference is not None else state.yaw,

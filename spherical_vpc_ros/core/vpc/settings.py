@@ -226,7 +226,8 @@ class AvoidanceSettings:
     # The forward speed during the escape, until the object is lost at the view's edge or
     # the stop, as a multiple of model.forward_speed_mps: −1 backs off at cruise speed (the
     # object came in ahead: backing off takes away the aircraft's share of the closing
-    # speed and turns it into separation), 0 stops, 1 flies on.
+    # speed and turns it into separation), 0 stops, 1 flies on. Also HOLD's after a loss
+    # over the view's top or bottom edge while the object was forward of the beam.
     edge_escape_speed_ratio: float = -1.0
     # An edge entry at a side (azimuth) edge is close, late and still closing: for
     # edge_sidestep_s from its first detection the aircraft also steps sideways away from
