@@ -238,6 +238,50 @@ def test_a_descender_lost_over_the_top_edge_ahead_is_seen_again_while_hold_backs
     assert "reacquired" not in without[:first_stop]
 
 
+def _steep_model() -> EncounterModel:
+    """The campaign model with a forward camera and two classes of steep vertical movers
+    (climbing or descending 45–75° from any bearing), as in stop 39's probes."""
+    data = yaml.safe_load((config_dir() / "encounters.yaml").read_text(encoding="utf-8"))
+    data["sensor"]["mode"] = ["forward_camera"]
+    steep = {"speed_ratio": [0.2, 3.0], "bearing_deg": [-180.0, 180.0]}
+    data["classes"] = {
+        "steep_climb": {**steep, "climb_deg": [45.0, 75.0]},
+        "steep_descend": {**steep, "climb_deg": [-75.0, -45.0]},
+    }
+    return EncounterModel.from_dict(data)
+
+
+@pytest.mark.parametrize(
+    ("class_name", "seed", "climb_deg"),
+    [("steep_climb", 11000497, 49.0), ("steep_descend", 11000316, -65.0)],
+)
+def test_a_steep_mover_lost_over_the_view_edge_ahead_is_backed_off_from(
+    monkeypatch, class_name, seed, climb_deg
+):
+    """A climber at 49° (2.1×) seen from the start 36° below, 9 m out, and a descender at
+    65° (1.7×) seen at the top edge 1.45 m out, each lost over the view's bottom or top
+    edge ahead while faster vertically than the aircraft can climb or descend: HOLD backs
+    off and the sphere is kept (3.4 and 1.3 m). Flying on at cruise speed past the loss,
+    as before stop 39, both are met (0.16 and 0.47 m)."""
+    scenario, params = draw_encounter(_steep_model(), class_name, seed)
+    assert params["climb_deg"] == pytest.approx(climb_deg, abs=0.5)
+    assert params["cpa_no_avoid_m"] < 0.5
+    result = run_scenario(scenario)
+    assert not is_unavoidable(scenario, run_detection_state(result))
+    assert "lost_at_view_edge" in [event for _, event in result.events]
+    assert not result.metrics["violated_safety"], result.metrics["min_range_m"]
+
+    lost_target = VpcAvoider._lost_target
+
+    def flying_on(self, state, events):
+        condition = lost_target(self, state, events)
+        return dataclasses.replace(condition, forward_speed=abs(condition.forward_speed))
+
+    monkeypatch.setattr(VpcAvoider, "_lost_target", flying_on)
+    without = run_scenario(scenario)
+    assert without.metrics["violated_safety"], without.metrics["min_range_m"]
+
+
 def test_an_object_a_forward_camera_never_sees_is_flagged_not_counted():
     model = dataclasses.replace(MODEL, sensor_modes=("forward_camera",))
     _, params = draw_encounter(model, "overtaking", 1)
