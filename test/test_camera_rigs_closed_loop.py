@@ -205,6 +205,18 @@ def test_an_object_seen_at_a_views_bottom_edge_is_looked_for_by_speeding_up(
     assert without.metrics["violated_safety"], without.metrics["min_range_m"]
 
 
+def _hold_flies_on_at_cruise_speed(monkeypatch) -> None:
+    """HOLD as before stop 39: flying on at cruise speed past a loss over a limited view's
+    top or bottom edge rather than backing off (side-edge losses as they are)."""
+    lost_target = VpcAvoider._lost_target
+
+    def flying_on(self, state, events):
+        condition = lost_target(self, state, events)
+        return dataclasses.replace(condition, forward_speed=abs(condition.forward_speed))
+
+    monkeypatch.setattr(VpcAvoider, "_lost_target", flying_on)
+
+
 def test_a_descender_lost_over_the_top_edge_ahead_is_seen_again_while_hold_backs_off(
     monkeypatch,
 ):
@@ -226,13 +238,7 @@ def test_a_descender_lost_over_the_top_edge_ahead_is_seen_again_while_hold_backs
     assert events.index("lost_at_view_edge") < events.index("reacquired") < first_stop
     assert not result.metrics["violated_safety"], result.metrics["min_range_m"]
 
-    lost_target = VpcAvoider._lost_target
-
-    def flying_on(self, state, events):
-        condition = lost_target(self, state, events)
-        return dataclasses.replace(condition, forward_speed=abs(condition.forward_speed))
-
-    monkeypatch.setattr(VpcAvoider, "_lost_target", flying_on)
+    _hold_flies_on_at_cruise_speed(monkeypatch)
     without = [event for _, event in run_scenario(scenario).events]
     first_stop = min(i for i, e in enumerate(without) if e.startswith("stopped"))
     assert "reacquired" not in without[:first_stop]
@@ -271,13 +277,7 @@ def test_a_steep_mover_lost_over_the_view_edge_ahead_is_backed_off_from(
     assert "lost_at_view_edge" in [event for _, event in result.events]
     assert not result.metrics["violated_safety"], result.metrics["min_range_m"]
 
-    lost_target = VpcAvoider._lost_target
-
-    def flying_on(self, state, events):
-        condition = lost_target(self, state, events)
-        return dataclasses.replace(condition, forward_speed=abs(condition.forward_speed))
-
-    monkeypatch.setattr(VpcAvoider, "_lost_target", flying_on)
+    _hold_flies_on_at_cruise_speed(monkeypatch)
     without = run_scenario(scenario)
     assert without.metrics["violated_safety"], without.metrics["min_range_m"]
 
