@@ -851,9 +851,10 @@ class VpcAvoider:
                 if abs(wrap_scalar(float(last[1]))) < math.pi / 2:
                     # Ahead and off the horizon, it may be closing on a steep line of
                     # sight (a climber or descender faster vertically than the aircraft,
-                    # which the vertical step alone does not leave): backing off moves
-                    # across that line of sight ((1 − r)·v·sin δ, δ its elevation) and turns it
-                    # back towards the view; flying on closes (docs/simulation.md).
+                    # which the vertical step alone does not leave). Backing off at r·v
+                    # moves across that line of sight at (1 − r)·v·sin δ (δ: its angle
+                    # off the horizon) and turns it back towards the view; flying on
+                    # closes along it (docs/math.md, "Stop").
                     speed = self._back_off_speed()
             return FlightCondition(heading, down, speed)
         return FlightCondition(
