@@ -1088,15 +1088,15 @@ MUTATIONS = [
     Mutation(
         "side_escape_backs_off_without_a_time_limit",
         f"{PKG}/core/vpc/avoider.py",
-        "        return state.time_s < self._backoff_until and forward",
-        "        return forward",
+        "return state.time_s < self._backoff_until and ",
+        "return ",
         ("test/test_avoider.py",),
     ),
     Mutation(
         "side_escape_backs_off_from_an_object_aft_of_the_beam",
         f"{PKG}/core/vpc/avoider.py",
-        "        return state.time_s < self._backoff_until and forward",
-        "        return state.time_s < self._backoff_until",
+        "self._backoff_until and self._last_seen_forward_of_the_beam()",
+        "self._backoff_until",
         ("test/test_avoider.py",),
     ),
     Mutation(

@@ -848,7 +848,7 @@ class VpcAvoider:
                 # it goes, flew with one crossing overhead (docs/simulation.md).
                 down = self._further_away_vertically(down, above=last[0] > math.pi / 2)
                 heading = state.yaw
-                if abs(wrap_scalar(float(last[1]))) < math.pi / 2:
+                if self._last_seen_forward_of_the_beam():
                     # Ahead and off the horizon, it may be closing on a steep line of
                     # sight (a climber or descender faster vertically than the aircraft,
                     # which the vertical step alone does not leave). Backing off at r·v
@@ -931,10 +931,14 @@ class VpcAvoider:
         """Before ``_backoff_until``, with the object (as last seen or predicted) forward
         of the beam: backing off then adds 2v·|sin γ| across the line of sight and takes
         the aircraft's share of the closing speed away; aft of it, it would close."""
-        forward = self._predicted is None or abs(wrap_scalar(float(self._predicted[1]))) < (
-            math.pi / 2
-        )
-        return state.time_s < self._backoff_until and forward
+        return state.time_s < self._backoff_until and self._last_seen_forward_of_the_beam()
+
+    def _last_seen_forward_of_the_beam(self) -> bool:
+        """Is the object, as last seen or predicted, forward of the beam (|γ| < π/2)?
+        True before any sighting."""
+        if self._predicted is None:
+            return True
+        return abs(wrap_scalar(float(self._predicted[1]))) < math.pi / 2
 
     def _escape_climbs(self) -> bool:
         """Does this engagement's vertical escape climb (rather than descend)?"""
