@@ -461,6 +461,10 @@ class DetectionState:
     closest_before_m: float
     tilt_rad: float | None = None
 
+    def motion(self) -> tuple[np.ndarray, np.ndarray]:
+        """Object − aircraft position and velocity at the detection, as arrays."""
+        return np.array(self.relative_position), np.array(self.relative_velocity)
+
 
 def straight_detection_state(scenario: Scenario, time_s: float) -> DetectionState | None:
     """The :class:`DetectionState` at run time ``time_s`` if both had flown straight on
@@ -483,7 +487,7 @@ def warning_time(scenario: Scenario, detection: DetectionState | None) -> float:
     radius = scenario.object.safety_radius_m
     if detection.closest_before_m < radius:
         return 0.0
-    r0, v_rel = np.array(detection.relative_position), np.array(detection.relative_velocity)
+    r0, v_rel = detection.motion()
     return _time_to_enter(r0, v_rel, radius)
 
 
@@ -501,7 +505,7 @@ def is_unavoidable(scenario: Scenario, detection: DetectionState | None) -> bool
     radius = scenario.object.safety_radius_m
     if detection.closest_before_m < radius:
         return True
-    r0, v_rel = np.array(detection.relative_position), np.array(detection.relative_velocity)
+    r0, v_rel = detection.motion()
     crossing = _sphere_crossing(r0, v_rel, radius)  # (|r0| ≥ closest before ≥ R)
     if crossing is None:
         return False  # it never comes in
