@@ -320,11 +320,12 @@ def test_violations_inside_the_envelopes_detection_bound_are_counted_in_stats_an
         (True, True, 5.0),
         (False, False, 3.0),
         (True, False, math.nan),
-        (True, False, None),
+        (True, False, None),  # (no warning_s column: an older campaign's row)
     ]
     for row, (violated, unavoidable, warning) in zip(rows, cases, strict=True):
         row.update(violated_safety=violated, unavoidable=unavoidable, warning_s=warning)
-    del rows[5]["warning_s"]
+        if warning is None:
+            del row["warning_s"]
     stats = campaign_stats(rows)
     group = stats["overall"]
     assert (group["warned_runs"], group["warned_violations"]) == (2, 1)
